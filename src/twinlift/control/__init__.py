@@ -1,0 +1,1 @@
+"""Controllers: the paper's geometric controller (``geometric``); the attitude layer (``attitude``)."""

@@ -1,0 +1,81 @@
+"""Flat-array layouts shared by every compiled kernel: the one place that names the slots.
+
+Kernels take the dynamic state and the static model as flat ``float64`` arrays (the MuJoCo
+mjModel/mjData split): a batch of scenarios is then just a 2-D array, and Numba sees plain
+arrays. Python code never indexes these arrays by number; it uses the names below.
+
+Reduced-model state (``equations.md`` §3), shape ``(STATE_SIZE,)``::
+
+    x_r (m) | v_r (m/s) | q_r (-) | omega_r (rad/s) | q_1 | omega_1 | q_2 | omega_2
+
+``q_r`` points from rod endpoint 1 to endpoint 2; ``q_j`` from quadrotor j down to endpoint j.
+"""
+
+from __future__ import annotations
+
+# --- reduced-model state: start index of each 3-vector -------------------------------------
+X_R = 0
+V_R = 3
+Q_R = 6
+W_R = 9
+Q_1 = 12
+W_1 = 15
+Q_2 = 18
+W_2 = 21
+STATE_SIZE = 24
+
+#: name -> start index, in storage order (the Result and the archive use these names)
+STATE_FIELDS: dict[str, int] = {
+    "x_r": X_R,
+    "v_r": V_R,
+    "q_r": Q_R,
+    "omega_r": W_R,
+    "q_1": Q_1,
+    "omega_1": W_1,
+    "q_2": Q_2,
+    "omega_2": W_2,
+}
+#: unit vectors and the angular velocity that must stay tangent to each
+SPHERE_PAIRS: tuple[tuple[int, int], ...] = ((Q_R, W_R), (Q_1, W_1), (Q_2, W_2))
+
+# --- physical parameters (equations.md §1), shape (PARAM_SIZE,) ----------------------------
+P_M_Q = 0  # quadrotor mass, kg
+P_M_R = 1  # rod mass, kg
+P_L_R = 2  # rod HALF length, m
+P_L_C = 3  # cable rest length, m
+P_J_R = 4  # rod transverse inertia about its centre, kg m^2
+P_G = 5  # gravitational acceleration, m/s^2
+PARAM_SIZE = 6
+PARAM_FIELDS: dict[str, int] = {"m_Q": P_M_Q, "m_r": P_M_R, "L_r": P_L_R, "L_c": P_L_C,
+                                "J_r": P_J_R, "g": P_G}
+
+# --- controller gains (equations.md §4), shape (GAIN_SIZE,) --------------------------------
+G_K_X = 0  # 1/s^2
+G_K_V = 1  # 1/s
+G_K_QR = 2  # 1/s^2
+G_K_WR = 3  # 1/s
+G_K_Q1 = 4  # 1/s^2
+G_K_Q2 = 5
+G_K_W1 = 6  # 1/s
+G_K_W2 = 7
+GAIN_SIZE = 8
+GAIN_FIELDS: dict[str, int] = {"k_x": G_K_X, "k_v": G_K_V, "k_qr": G_K_QR, "k_wr": G_K_WR,
+                               "k_q1": G_K_Q1, "k_q2": G_K_Q2, "k_w1": G_K_W1, "k_w2": G_K_W2}
+
+# --- error norms recorded at every sample (DESIGN.md names), shape (ERROR_SIZE,) -----------
+ERROR_NAMES: tuple[str, ...] = ("e_x", "e_v", "e_qr", "e_wr", "e_q1", "e_w1", "e_q2", "e_w2")
+ERROR_SIZE = 8
+
+# --- feed-forward modes of the cable loop (equations.md §4, "Dropping the feed-forward") ---
+FF_EXACT = 0  # exact omega_tilde_j and omega_tilde_j'
+FF_NO_CABLE_ACCELERATION = 1  # omega_tilde_j' := 0
+FF_NONE = 2  # omega_tilde_j := 0 and omega_tilde_j' := 0
+FEEDFORWARD_MODES: dict[str, int] = {"exact": FF_EXACT,
+                                     "no-cable-acceleration": FF_NO_CABLE_ACCELERATION,
+                                     "none": FF_NONE}
+
+# --- integrators -----------------------------------------------------------------------------
+INT_EULER = 0  # explicit Euler, control held over the step (the paper's)
+INT_RK4_ZOH = 1  # RK4 on the plant, control held over the step (digital controller)
+INT_RK4 = 2  # RK4 on the closed loop, controller evaluated at every stage
+INTEGRATORS: dict[str, int] = {"euler": INT_EULER, "rk4-zoh": INT_RK4_ZOH, "rk4": INT_RK4}

@@ -1,0 +1,1 @@
+"""Plant models: pure functions of (state, inputs, parameters)."""
