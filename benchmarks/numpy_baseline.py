@@ -125,7 +125,7 @@ def paper_desired(t: float) -> Desired:
     a, b = 0.4 * math.pi, 0.2 * math.pi
     sin_at, cos_at = math.sin(a * t), math.cos(a * t)
     sin_bt, cos_bt = math.sin(b * t), math.cos(b * t)
-    # successive derivatives of sin and cos: (sin, cos, -sin, -cos, sin) and (cos, -sin, -cos, sin, cos)
+    # successive derivatives: sin -> (sin, cos, -sin, -cos, sin), cos -> (cos, -sin, -cos, sin, cos)
     sin_cycle = (sin_at, cos_at, -sin_at, -cos_at, sin_at)
     cos_cycle = (cos_bt, -sin_bt, -cos_bt, sin_bt, cos_bt)
     x_d = [np.array([1.2 * a**k * sin_cycle[k], 4.2 * b**k * cos_cycle[k], -0.5 if k == 0 else 0.0])
@@ -135,7 +135,7 @@ def paper_desired(t: float) -> Desired:
 
 
 def onto_sphere(q: np.ndarray, omega: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Renormalise ``q`` and project ``omega`` onto the tangent plane of the normalised ``q`` (section 8)."""
+    """Renormalise ``q``; project ``omega`` onto the tangent plane of the unit ``q`` (section 8)."""
     q_unit = q / np.linalg.norm(q)
     return q_unit, omega - np.dot(omega, q_unit) * q_unit
 
@@ -270,9 +270,10 @@ def _level1(state: State, des: Desired, d0: dict, l0: dict, p: Parameters, k: Ga
                      + k.k_wr * (np.cross(q_dot, e_wr) + np.cross(q, e_wr_dot))
                      + k.k_qr * (np.cross(q_dot, e_qr) + np.cross(q, e_qr_dot)))
     mu_tilde_dot = [(S_dot - D_dot) / 2.0, (S_dot + D_dot) / 2.0]
-    cable_q, cable_q_dot = state.q, [np.cross(state.omega[j], state.q[j]) for j in range(2)]
-    mu_dot = [(np.dot(cable_q_dot[j], mu_tilde[j]) + np.dot(cable_q[j], mu_tilde_dot[j])) * cable_q[j]
-              + np.dot(cable_q[j], mu_tilde[j]) * cable_q_dot[j]
+    q_c = state.q  # cable directions q_j
+    q_c_dot = [np.cross(state.omega[j], q_c[j]) for j in range(2)]
+    mu_dot = [(np.dot(q_c_dot[j], mu_tilde[j]) + np.dot(q_c[j], mu_tilde_dot[j])) * q_c[j]
+              + np.dot(q_c[j], mu_tilde[j]) * q_c_dot[j]
               for j in range(2)]
     v_r_ddot = (mu_dot[0] + mu_dot[1]) / p.m_r
     omega_r_ddot = (np.cross(q_dot, mu[1] - mu[0]) + np.cross(q, mu_dot[1] - mu_dot[0])) / p.j_r
@@ -280,7 +281,7 @@ def _level1(state: State, des: Desired, d0: dict, l0: dict, p: Parameters, k: Ga
         "e_v_dot": e_v_dot, "S_dot": S_dot, "e_qr_dot": e_qr_dot, "sigma_1": sigma_1,
         "e_wr_dot": e_wr_dot, "D_dot": D_dot,
         "mu_tilde_dot_1": mu_tilde_dot[0], "mu_tilde_dot_2": mu_tilde_dot[1],
-        "q_1_dot": cable_q_dot[0], "q_2_dot": cable_q_dot[1],
+        "q_1_dot": q_c_dot[0], "q_2_dot": q_c_dot[1],
         "mu_dot_1": mu_dot[0], "mu_dot_2": mu_dot[1],
         "v_r_ddot": v_r_ddot, "omega_r_ddot": omega_r_ddot,
     }
@@ -490,13 +491,15 @@ def check_against_vectors(path: str | Path = DEFAULT_VECTORS) -> dict:
     zero), maximised over fields and cases.
 
     Returns a dict of maxima: ``u`` (the thrust forces u_1, u_2), ``reduced_plant`` (all outputs
-    of the tension solve and accelerations), ``controller`` (every field of D0, L0, L1, L2, C) and
-    ``tolerance_rule_passed`` (the README rule with its per-field rtol and atol = 1e-14).
+    of the tension solve and accelerations), ``controller`` (every field of D0, L0, L1, L2, C),
+    ``desired`` (:func:`paper_desired` vs ``d0 ... d4`` of the cases sampled from the paper's
+    Lissajous curve) and ``tolerance_rule_passed`` (the README rule with its per-field rtol and
+    atol = 1e-14, applied to the controller and reduced-plant fields).
     """
     data = json.loads(Path(path).read_text())
     tol = data["tolerances"]
     chain = set(tol["derivative_chain_fields"])
-    worst = {"u": 0.0, "reduced_plant": 0.0, "controller": 0.0}
+    worst = {"u": 0.0, "reduced_plant": 0.0, "controller": 0.0, "desired": 0.0}
     passed = True
 
     def compare(group: str, field: str, mine, expected) -> None:
@@ -521,6 +524,13 @@ def check_against_vectors(path: str | Path = DEFAULT_VECTORS) -> dict:
         plant = reduced_plant(state, plant_u, p)
         for name, expected in case["reduced_plant"]["outputs"].items():
             compare("reduced_plant", f"reduced_plant.outputs.{name}", plant[name], expected)
+
+        if case["inputs"]["desired"]["x_d_generator"]["type"] == "lissajous":
+            ours = paper_desired(case["inputs"]["t"])
+            for i in range(5):
+                worst["desired"] = max(worst["desired"],
+                                       _relative_error(ours.x_d[i], desired.x_d[i]),
+                                       _relative_error(ours.q_r_d[i], desired.q_r_d[i]))
 
     worst["tolerance_rule_passed"] = passed
     return worst

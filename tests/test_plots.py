@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import gc
+import sys
 import weakref
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -73,6 +74,46 @@ def result() -> FakeResult:
     return make_result(events=[(5.0, "gain_switch", "gains changed at t=5 s")])
 
 
+@pytest.fixture(scope="module")
+def written(result, tmp_path_factory) -> dict:
+    """Every public writer called once (rendering dominates the test time)."""
+    out = tmp_path_factory.mktemp("figures")
+    rc_before = dict(matplotlib.rcParams)
+    slack = make_result(slack=True, events=[(2.0, "slack", "cable 1 went slack")])
+    runs = [make_result(rate=r, T=10.0) for r in (0.3, 0.6, 1.2)]
+    refs: list[weakref.ref] = []
+    with pytest.MonkeyPatch.context() as mp:
+        for builder in BUILDERS:
+            mp.setattr(plots, builder, _spy(getattr(plots, builder), refs))
+        got = {
+            "out": out,
+            "slack": slack,
+            "paper": plots.paper_figures(make_result(name="paper-physical"), out / "new" / "dir"),
+            "fig2": plots.figure2_errors(result, out / "sub" / "fig2"),
+            "fig2log": plots.figure2_errors(result, out / "fig2log", log=True),
+            "fig3": plots.figure3_paths(result, out / "fig3"),
+            "tension": plots.tension_plot(slack, out / "tension"),
+            "compare": plots.compare_runs(runs, ["slow", "nominal", "fast"], out / "cmp"),
+        }
+    gc.collect()
+    got["n_built"] = len(refs)
+    got["n_alive"] = sum(r() is not None for r in refs)
+    got["rc_changed"] = {k for k, v in matplotlib.rcParams.items() if rc_before.get(k) != v}
+    return got
+
+
+BUILDERS = ("_build_figure2", "_build_figure3", "_build_tension", "_build_compare")
+
+
+def _spy(builder, refs):
+    def wrapper(*args, **kwargs):
+        fig = builder(*args, **kwargs)
+        refs.append(weakref.ref(fig))
+        return fig
+
+    return wrapper
+
+
 # ----------------------------------------------------------------------------- checks
 
 
@@ -90,9 +131,9 @@ def assert_pdf_vector(path: Path) -> None:
     data = path.read_bytes()
     assert data.startswith(b"%PDF")
     assert 5_000 < len(data) < 5_000_000
-    # vector figure: no raster image XObjects, but path-drawing operators
-    assert b"/Image" not in data
-    assert b"/XObject" not in data or b"/Subtype /Image" not in data
+    # vector figure: no raster image XObject anywhere (object dictionaries are not
+    # compressed, so an embedded image would show up as "/Subtype /Image")
+    assert b"/Subtype /Image" not in data
     assert b"/FontFile2" in data or b"/Type /Font" in data  # text is real text
 
 
@@ -103,15 +144,15 @@ def event_lines(ax) -> list:
 # ----------------------------------------------------------------------------- Figure 2
 
 
-def test_figure2_files(result, tmp_path):
-    paths = plots.figure2_errors(result, tmp_path / "sub" / "fig2")
-    assert [p.name for p in paths] == ["fig2.png", "fig2.pdf"]
+def test_figure2_files(written):
+    paths = written["fig2"]
+    assert paths == [written["out"] / "sub" / "fig2.png", written["out"] / "sub" / "fig2.pdf"]
     assert_png_ok(paths[0])
     assert_pdf_vector(paths[1])
 
 
-def test_figure2_log_files(result, tmp_path):
-    paths = plots.figure2_errors(result, tmp_path / "fig2log", log=True)
+def test_figure2_log_files(written):
+    paths = written["fig2log"]
     assert_png_ok(paths[0])
     assert_pdf_vector(paths[1])
 
@@ -145,8 +186,7 @@ def test_figure2_event_marker(result):
     for ax in fig.axes:
         (ln,) = event_lines(ax)
         np.testing.assert_allclose(ln.get_xdata(), [5.0, 5.0])
-        assert ln.get_linestyle() in ("--", "dashed") or ln.get_dashes() if hasattr(
-            ln, "get_dashes") else True
+        assert ln.get_linestyle() == "--"
     labels = [tx.get_text() for ax in fig.axes for tx in ax.texts if tx.get_gid() == "event_label"]
     assert labels and all("gain switch" in s for s in labels)
     plots._close(fig)
@@ -173,21 +213,28 @@ def test_figure2_log_scale_hides_roundoff(result):
     plots._close(fig)
 
 
-def test_figure2_nonfinite_and_missing_errors(tmp_path):
+def test_figure2_nonfinite_and_missing_errors():
     res = make_result(T=3.0)
-    res.errors["e_x"] = res.errors["e_x"].copy()
     res.errors["e_x"][-10:] = np.inf
     res.errors["e_v"][5] = np.nan
+    res.errors["e_qr"][:] = 0.0  # exact zeros on a log axis
     del res.errors["e_w2"]
-    paths = plots.figure2_errors(res, tmp_path / "f", log=True)
-    assert all(p.exists() for p in paths)
+    for log in (False, True):
+        fig = plots._build_figure2(res, log=log)
+        if log:
+            fig.canvas.draw()  # renders without error
+        gids = {ln.get_gid() for ax in fig.axes for ln in ax.get_lines()}
+        assert "e_w2" not in gids and "e_q2" in gids
+        (ex,) = [ln for ln in fig.axes[0].get_lines() if ln.get_gid() == "e_x"]
+        assert np.isnan(ex.get_ydata()[-1])
+        plots._close(fig)
 
 
 # ----------------------------------------------------------------------------- Figure 3
 
 
-def test_figure3_files(result, tmp_path):
-    paths = plots.figure3_paths(result, tmp_path / "fig3")
+def test_figure3_files(written):
+    paths = written["fig3"]
     assert [p.suffix for p in paths] == [".png", ".pdf"]
     assert_png_ok(paths[0])
     assert_pdf_vector(paths[1])
@@ -211,6 +258,7 @@ def test_figure3_axes_labels_and_curves(result):
         markers = {c.get_gid(): c for c in ax.collections}
         for g in ("quad1", "quad2", "x_r"):
             assert f"{g}_start" in markers and f"{g}_final" in markers
+        assert "x_d_final" in markers
         final = np.asarray(markers["quad1_final"]._offsets3d).ravel()
         np.testing.assert_allclose(final, result.quad_positions[-1, 0])
         aspect = ax.get_box_aspect()
@@ -235,9 +283,9 @@ def test_box_aspect_floor():
 # ----------------------------------------------------------------------------- tensions
 
 
-def test_tension_plot(tmp_path):
-    res = make_result(slack=True, events=[(2.0, "slack", "cable 1 went slack")])
-    paths = plots.tension_plot(res, tmp_path / "tension")
+def test_tension_plot(written):
+    res = written["slack"]
+    paths = written["tension"]
     assert_png_ok(paths[0], min_ink=0.02)
     assert_pdf_vector(paths[1])
     fig = plots._build_tension(res)
@@ -259,18 +307,16 @@ def test_tension_plot(tmp_path):
 # ----------------------------------------------------------------------------- bundles
 
 
-def test_paper_figures(tmp_path):
+def test_paper_figures(written):
     res = make_result(name="paper-physical")
-    out = tmp_path / "new" / "dir"
-    got = plots.paper_figures(res, out)
+    out = written["out"] / "new" / "dir"
+    got = written["paper"]
     assert set(got) == {"figure2_errors", "figure3_paths"}
     assert sorted(p.name for p in out.iterdir()) == [
         "figure2_errors.pdf", "figure2_errors.png", "figure3_paths.pdf", "figure3_paths.png"]
     for paths in got.values():
         assert_png_ok(paths[0])
         assert_pdf_vector(paths[1])
-        # the scenario name is written into the PDF as text (Type 42 fonts keep it searchable
-        # only via glyph ids, so check the PNG route instead: the title is in the figure)
     fig = plots._build_figure2(res)
     assert "paper-physical" in fig._suptitle.get_text()
     plots._close(fig)
@@ -279,10 +325,10 @@ def test_paper_figures(tmp_path):
     plots._close(fig)
 
 
-def test_compare_runs(tmp_path):
+def test_compare_runs(written, tmp_path):
     runs = [make_result(rate=r, T=10.0) for r in (0.3, 0.6, 1.2)]
     labels = ["slow", "nominal", "fast"]
-    paths = plots.compare_runs(runs, labels, tmp_path / "cmp")
+    paths = written["compare"]
     assert_png_ok(paths[0])
     assert_pdf_vector(paths[1])
     fig = plots._build_compare(runs, labels, keys=("e_x", "e_w2"))
@@ -297,55 +343,54 @@ def test_compare_runs(tmp_path):
         plots.compare_runs(runs, labels[:2], tmp_path / "bad")
 
 
-def test_stem_with_suffix(result, tmp_path):
+def _fake_savefig(self, fname, **kwargs):
+    Path(fname).write_bytes(b"stub")
+
+
+def test_stem_with_suffix(result, tmp_path, monkeypatch):
+    monkeypatch.setattr(plots.Figure, "savefig", _fake_savefig)
     paths = plots.tension_plot(result, tmp_path / "x.png")
-    assert [p.name for p in paths] == ["x.png", "x.pdf"]
+    assert paths == [tmp_path / "x.png", tmp_path / "x.pdf"]
+    assert all(p.exists() for p in paths)
 
 
 # ----------------------------------------------------------------------------- hygiene
 
 
+def test_rendered_figures_are_released(written):
+    """After real PNG + PDF rendering nothing keeps the figures alive."""
+    assert written["n_built"] == 7
+    assert written["n_alive"] == 0
+    if "matplotlib.pyplot" in sys.modules:
+        assert sys.modules["matplotlib.pyplot"].get_fignums() == []
+
+
 @pytest.mark.parametrize("name", ["figure2", "figure3", "tension", "compare"])
-def test_figures_are_released(result, tmp_path, monkeypatch, name):
-    """Public functions release their figures: nothing keeps them alive afterwards,
-    and pyplot's registry is never touched."""
-    builder = {"figure2": "_build_figure2", "figure3": "_build_figure3",
-               "tension": "_build_tension", "compare": "_build_compare"}[name]
-    refs = []
-    original = getattr(plots, builder)
-
-    def spy(*args, **kwargs):
-        fig = original(*args, **kwargs)
-        refs.append(weakref.ref(fig))
-        return fig
-
-    monkeypatch.setattr(plots, builder, spy)
+def test_repeated_calls_do_not_accumulate(result, tmp_path, monkeypatch, name):
+    """Many calls: every figure is released (saving stubbed out; rendering is covered by
+    test_rendered_figures_are_released)."""
+    refs: list[weakref.ref] = []
+    for builder in BUILDERS:
+        monkeypatch.setattr(plots, builder, _spy(getattr(plots, builder), refs))
+    monkeypatch.setattr(plots.Figure, "savefig", _fake_savefig)
     call = {
         "figure2": lambda i: plots.figure2_errors(result, tmp_path / f"a{i}"),
         "figure3": lambda i: plots.figure3_paths(result, tmp_path / f"b{i}"),
         "tension": lambda i: plots.tension_plot(result, tmp_path / f"c{i}"),
         "compare": lambda i: plots.compare_runs([result], ["r"], tmp_path / f"d{i}"),
     }[name]
-    for i in range(3):
+    for i in range(5):
         call(i)
     gc.collect()
-    assert len(refs) == 3
+    assert len(refs) == 5
     assert all(r() is None for r in refs), "a figure outlived its function call"
-    import sys
-
-    if "matplotlib.pyplot" in sys.modules:
-        assert sys.modules["matplotlib.pyplot"].get_fignums() == []
 
 
-def test_rcparams_not_leaked(result, tmp_path):
-    before = dict(matplotlib.rcParams)
-    plots.figure2_errors(result, tmp_path / "r")
-    after = dict(matplotlib.rcParams)
-    assert before == after
+def test_rcparams_not_leaked(written):
+    assert written["rc_changed"] == set()
 
 
 def test_viz_module_imports_nothing_from_twinlift():
     src = Path(plots.__file__).read_text()
     assert "import twinlift" not in src and "from twinlift" not in src
-    assert "pyplot" not in src.replace("no pyplot", "").replace("``pyplot``", "").replace(
-        "pyplot's", "")
+    assert "import matplotlib.pyplot" not in src and "from matplotlib import pyplot" not in src

@@ -34,6 +34,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
+from matplotlib.ticker import MaxNLocator
 
 __all__ = [
     "BLUE",
@@ -158,6 +159,10 @@ def _save(fig: Figure, path_stem: str | Path) -> list[Path]:
     try:
         with _style():
             fig.savefig(png, dpi=PNG_DPI, format="png")
+            # the layout found for the PNG is in figure fractions: reuse it for the PDF
+            # instead of re-solving it (text extents barely depend on the dpi)
+            if fig.get_layout_engine() is not None:
+                fig.set_layout_engine("none")
             # no creation date: the PDF bytes depend on the data only
             fig.savefig(pdf, format="pdf", metadata={"Creator": "twinlift", "CreationDate": None})
     finally:
@@ -272,8 +277,8 @@ def _draw_events(ax: Any, events: Sequence[Any], *, label: bool, t_span: float) 
         if label and (et - last_labelled) >= 0.04 * t_span:
             ax.text(et, 0.97, " " + _short(getattr(ev, "kind", "event")), rotation=90,
                     transform=ax.get_xaxis_transform(), ha="right", va="top", fontsize=6.5,
-                    color=EVENT_COLOR, gid="event_label", clip_on=False,
-                    bbox={"facecolor": "white", "edgecolor": "none", "alpha": 0.7, "pad": 0.5})
+                    color=EVENT_COLOR, gid="event_label", clip_on=False, zorder=5,
+                    bbox={"facecolor": "white", "edgecolor": "none", "alpha": 0.85, "pad": 0.6})
             last_labelled = et
 
 
@@ -364,7 +369,7 @@ def figure2_errors(result: Any, path_stem: str | Path, *, log: bool = False,
 # --------------------------------------------------------------------------- Figure 3
 
 #: (elevation, azimuth) of the 3-D views; the paper shows two views side by side
-DEFAULT_VIEWS: tuple[tuple[float, float], ...] = ((24.0, -58.0), (8.0, -12.0))
+DEFAULT_VIEWS: tuple[tuple[float, float], ...] = ((24.0, -58.0), (16.0, -128.0))
 
 
 def _box(points: Sequence[np.ndarray], floor_frac: float = 0.2,
@@ -408,7 +413,7 @@ def _build_figure3(result: Any, *, title: str | None = None,
 
     nv = max(1, len(views))
     with _style():
-        fig = _new_figure(figsize=(5.0 * nv + 0.4, 5.4))
+        fig = _new_figure(figsize=(5.0 * nv + 0.4, 3.9))
         axes = []
         for i, (elev, azim) in enumerate(views or DEFAULT_VIEWS[:1]):
             ax = fig.add_subplot(1, nv, i + 1, projection="3d")
@@ -422,21 +427,28 @@ def _build_figure3(result: Any, *, title: str | None = None,
                 if not ok.any():
                     continue
                 first, last = p[np.argmax(ok)], p[len(ok) - 1 - np.argmax(ok[::-1])]
+                if gid == "x_d":  # the reference: a small cross at its final point only
+                    ax.scatter(*last, s=34, color=color, marker="x", linewidths=1.4,
+                               depthshade=False, zorder=7, gid=f"{gid}_final")
+                    continue
                 ax.scatter(*first, s=22, facecolors="white", edgecolors=color, linewidths=1.2,
                            depthshade=False, zorder=5, gid=f"{gid}_start")
                 big = gid.startswith("quad")
-                ax.scatter(*last, s=70 if big else 28, color=color,
+                ax.scatter(*last, s=70 if big else 30, color=color,
                            edgecolors="black" if big else color, linewidths=0.8,
                            marker="o", depthshade=False, zorder=6, gid=f"{gid}_final")
             ax.set_xlim(*lims[0])
             ax.set_ylim(*lims[1])
             ax.set_zlim(*lims[2])
-            ax.set_box_aspect(tuple(aspect / aspect.max()), zoom=0.9)
+            ax.set_box_aspect(tuple(aspect / aspect.max()), zoom=1.12)
             ax.set_xlabel("$x$ [m]", labelpad=2)
             ax.set_ylabel("$y$ [m]", labelpad=2)
-            ax.set_zlabel("$z$ [m]", labelpad=2)
+            ax.zaxis.set_rotate_label(False)
+            ax.set_zlabel("$z$ [m]", labelpad=4, rotation=90)
             ax.view_init(elev=elev, azim=azim)
             ax.tick_params(pad=0.5)
+            for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
+                axis.set_major_locator(MaxNLocator(nbins=5, steps=[1, 2, 2.5, 5, 10]))
             for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
                 axis.pane.set_facecolor((0.97, 0.97, 0.97, 1.0))
                 axis.pane.set_edgecolor("0.75")
@@ -456,7 +468,7 @@ def _build_figure3(result: Any, *, title: str | None = None,
         if title:
             fig.suptitle(title, fontsize=10.5, y=0.985)
             top = 0.93
-        fig.subplots_adjust(left=0.0, right=1.0, bottom=0.08, top=top, wspace=0.02)
+        fig.subplots_adjust(left=0.0, right=0.98, bottom=0.08, top=top, wspace=0.04)
     return fig
 
 

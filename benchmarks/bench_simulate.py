@@ -1,0 +1,187 @@
+"""Benchmark: twinlift's compiled simulate() against the plain-NumPy baseline.
+
+Run as ``.venv/bin/python benchmarks/bench_simulate.py`` (``make bench``).
+
+Times, for the paper scenario (10,000 explicit-Euler steps, h = 0.002 s, T = 20 s):
+
+* ``tl.simulate(sc)`` after one warm-up call, best of ``--repeats`` (>= 20) runs;
+* ``tl.simulate(sc, integrator="rk4")`` and ``integrator="rk4-zoh"``, the same way;
+* the NumPy baseline (benchmarks/numpy_baseline.py), best of ``--baseline-repeats`` (1-3) runs;
+* a cold ``twinlift reproduce --out <tmpdir>`` subprocess (wall time), unless ``--quick``:
+  once with the Numba on-disk cache as it is, once with an empty cache (``NUMBA_CACHE_DIR``
+  pointed to a new directory, so the JIT compilation is included).
+
+It prints a table, the speed-up baseline / twinlift, and how far the two Euler runs' errors
+deviate. With ``--json FILE`` the numbers are also written to FILE.
+"""
+
+from __future__ import annotations
+
+import argparse
+import functools
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+BENCHMARKS_DIR = Path(__file__).resolve().parent
+sys.path.insert(0, str(BENCHMARKS_DIR))
+
+import numpy_baseline  # noqa: E402
+
+ERROR_KEYS = numpy_baseline.ERROR_KEYS
+STATE_KEYS = numpy_baseline.STATE_KEYS
+
+
+def best_time(func: Callable[[], object], repeats: int) -> tuple[float, object]:
+    """Smallest wall time [s] of ``repeats`` calls (time.perf_counter), and the last result."""
+    best, result = float("inf"), None
+    for _ in range(repeats):
+        start = time.perf_counter()
+        result = func()
+        best = min(best, time.perf_counter() - start)
+    return best, result
+
+
+def time_first_call(func: Callable[[], object]) -> tuple[float, object]:
+    """Wall time [s] of a single call (the warm-up: JIT compilation or cache load included)."""
+    return best_time(func, 1)
+
+
+def twinlift_executable() -> str:
+    """The ``twinlift`` console script beside the running interpreter (the venv), else on PATH."""
+    beside = Path(sys.executable).parent / "twinlift"
+    if beside.exists():
+        return str(beside)
+    found = shutil.which("twinlift")
+    if found is None:
+        raise FileNotFoundError("no 'twinlift' executable beside the interpreter or on PATH")
+    return found
+
+
+def time_reproduce(empty_numba_cache: bool) -> float:
+    """Wall time [s] of ``twinlift reproduce --out <fresh tmpdir>`` in a new process."""
+    env = dict(os.environ)
+    with tempfile.TemporaryDirectory(prefix="twinlift-bench-") as tmp:
+        if empty_numba_cache:
+            env["NUMBA_CACHE_DIR"] = str(Path(tmp) / "numba-cache")
+        command = [twinlift_executable(), "reproduce", "--out", str(Path(tmp) / "out")]
+        start = time.perf_counter()
+        subprocess.run(command, check=True, env=env, stdout=subprocess.DEVNULL)
+        return time.perf_counter() - start
+
+
+def final_error_deviation(result, baseline: dict) -> float:
+    """max_k |e_k(T)| difference [SI units of each error] between twinlift and the baseline."""
+    return max(abs(float(result.errors[key][-1]) - float(baseline["errors"][key][-1]))
+               for key in ERROR_KEYS)
+
+
+def state_deviation(result, baseline: dict) -> float:
+    """Largest relative deviation of the state series: max over keys of max|a-b| / max|b|."""
+    worst = 0.0
+    for key in STATE_KEYS:
+        reference = baseline[key]
+        diff = np.max(np.abs(np.asarray(result.states[key]) - reference))
+        worst = max(worst, float(diff / np.max(np.abs(reference))))
+    return worst
+
+
+def print_table(rows: list[tuple[str, str]]) -> None:
+    width = max(len(label) for label, _ in rows)
+    rule = "-" * (width + 18)
+    print(rule)
+    for label, value in rows:
+        print(f"{label:<{width}}  {value:>15}")
+    print(rule)
+
+
+def simulate_rows(numbers: dict, args: argparse.Namespace, n_steps: int) -> list[tuple[str, str]]:
+    """Table rows for the simulate() and baseline timings and the agreement of the two runs."""
+    return [
+        ("paper run, explicit Euler steps", f"{n_steps:d}"),
+        ("twinlift Euler, first call [s]", f"{numbers['twinlift_euler_first_call_s']:.4f}"),
+        (f"twinlift Euler, best of {args.repeats} [ms]",
+         f"{1e3 * numbers['twinlift_euler_s']:.3f}"),
+        (f"twinlift rk4, best of {args.repeats} [ms]", f"{1e3 * numbers['twinlift_rk4_s']:.3f}"),
+        (f"twinlift rk4-zoh, best of {args.repeats} [ms]",
+         f"{1e3 * numbers['twinlift_rk4-zoh_s']:.3f}"),
+        (f"NumPy baseline, best of {args.baseline_repeats} [s]",
+         f"{numbers['numpy_baseline_s']:.3f}"),
+        ("speed-up baseline / twinlift Euler", f"{numbers['speedup_baseline_over_twinlift']:.0f}x"),
+        ("max |final error| deviation", f"{numbers['max_final_error_deviation']:.2e}"),
+        ("max relative state deviation", f"{numbers['max_relative_state_deviation']:.2e}"),
+    ]
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="skip the 'twinlift reproduce' timing")
+    parser.add_argument("--repeats", type=int, default=20,
+                        help="repeats of each twinlift timing (best is kept; default 20)")
+    parser.add_argument("--baseline-repeats", type=int, default=1, choices=(1, 2, 3),
+                        help="repeats of the NumPy baseline (slow; default 1)")
+    parser.add_argument("--json", metavar="FILE", type=Path, help="also write the numbers to FILE")
+    args = parser.parse_args(argv)
+    if args.repeats < 20:
+        parser.error("--repeats must be at least 20")
+    return args
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    import twinlift as tl
+
+    scenario = tl.Scenario.preset("paper")
+    numbers: dict[str, float] = {}
+
+    numbers["twinlift_euler_first_call_s"], _ = time_first_call(lambda: tl.simulate(scenario))
+    numbers["twinlift_euler_s"], result = best_time(lambda: tl.simulate(scenario), args.repeats)
+    n_steps = len(result.t) - 1
+    for integrator in ("rk4", "rk4-zoh"):
+        run = functools.partial(tl.simulate, scenario, integrator=integrator)
+        run()  # warm-up (compilation of this integrator's kernel)
+        numbers[f"twinlift_{integrator}_s"], _ = best_time(run, args.repeats)
+
+    numbers["numpy_baseline_s"], baseline = best_time(numpy_baseline.run_paper_baseline,
+                                                      args.baseline_repeats)
+    numbers["speedup_baseline_over_twinlift"] = (numbers["numpy_baseline_s"]
+                                                 / numbers["twinlift_euler_s"])
+    numbers["max_final_error_deviation"] = final_error_deviation(result, baseline)
+    numbers["max_relative_state_deviation"] = state_deviation(result, baseline)
+
+    print_table(simulate_rows(numbers, args, n_steps))
+
+    status = 0
+    if not args.quick:
+        reproduce_rows = []
+        for key, label, empty_cache in (
+            ("reproduce_cold_process_s", "twinlift reproduce, new process [s]", False),
+            ("reproduce_empty_numba_cache_s", "twinlift reproduce, empty Numba cache [s]", True),
+        ):
+            try:
+                numbers[key] = time_reproduce(empty_numba_cache=empty_cache)
+                reproduce_rows.append((label, f"{numbers[key]:.2f}"))
+            except (subprocess.CalledProcessError, FileNotFoundError) as failure:
+                reproduce_rows.append((label, "FAILED"))
+                print(f"{label}: {failure}", file=sys.stderr)
+                status = 1
+        print_table(reproduce_rows)
+
+    if args.json is not None:
+        record = {"n_steps": n_steps, "repeats": args.repeats,
+                  "baseline_repeats": args.baseline_repeats, **numbers}
+        args.json.write_text(json.dumps(record, indent=2) + "\n")
+        print(f"wrote {args.json}")
+    return status
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,5 @@
+import sys
+
+from twinlift.cli import main
+
+sys.exit(main())

@@ -1,0 +1,203 @@
+"""The ``twinlift`` command line (contract in DESIGN.md).
+
+Exit codes: 0 success; 1 a simulation stopped by a fatal event (the partial result is saved and
+the event printed on one line); 2 bad input (one line naming the field, the value and what is
+allowed).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import warnings
+from collections.abc import Sequence
+from pathlib import Path
+
+from twinlift.errors import InitialStateProjectedWarning, ScenarioError
+from twinlift.layout import ERROR_NAMES, FEEDFORWARD_MODES, INTEGRATORS
+
+EXIT_OK = 0
+EXIT_FAILED_RUN = 1
+EXIT_BAD_INPUT = 2
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors and exit code 2 (its default code, kept explicit)."""
+
+    def error(self, message: str):
+        self.exit(EXIT_BAD_INPUT, f"twinlift: error: {message}\n")
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not value > 0 or value != value or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"{text!r}: must be a finite number > 0")
+    return value
+
+
+def _add_overrides(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--integrator", choices=sorted(INTEGRATORS), help="time integrator")
+    p.add_argument("--dt", type=_positive_float, help="time step, s")
+    p.add_argument("--duration", type=_positive_float, help="final time, s")
+    p.add_argument("--feedforward", choices=sorted(FEEDFORWARD_MODES),
+                   help="cable-loop feed-forward (exact, no-cable-acceleration, none)")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="twinlift", description="Two quadrotors carrying a rigid rod on cables: "
+                     "simulation, control and studies (Goodman & Colombo, corrected).")
+    from twinlift import __version__
+
+    parser.add_argument("--version", action="version", version=f"twinlift {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    p = sub.add_parser("reproduce", help="the paper's simulation for both presets: figures, "
+                       "summary.json, run.h5")
+    p.add_argument("--out", type=Path, default=Path("out/reproduce"), help="output folder")
+    p.add_argument("--quiet", action="store_true", help="print only the table")
+
+    p = sub.add_parser("run", help="simulate a scenario file (or a preset)")
+    p.add_argument("scenario", nargs="?", type=Path, help="scenario TOML file")
+    p.add_argument("--preset", help="use a preset instead of a file")
+    p.add_argument("--out", type=Path, default=None, help="output folder (default out/<name>)")
+    p.add_argument("--no-figures", action="store_true", help="skip the figures")
+    p.add_argument("--quiet", action="store_true")
+    _add_overrides(p)
+
+    p = sub.add_parser("scenario", help="presets and scenario files")
+    ssub = p.add_subparsers(dest="scenario_command", required=True, parser_class=_Parser)
+    s = ssub.add_parser("show", help="print a preset as TOML (the start of every own scenario)")
+    s.add_argument("preset")
+    ssub.add_parser("list", help="list the presets")
+    s = ssub.add_parser("check", help="validate a scenario file")
+    s.add_argument("file", type=Path)
+    return parser
+
+
+# ------------------------------------------------------------------------------------------
+# commands
+# ------------------------------------------------------------------------------------------
+
+
+def _write_run(result, out: Path, figures: bool) -> dict:
+    """Archive, summary and figures of one run into ``out``; returns the summary."""
+    out.mkdir(parents=True, exist_ok=True)
+    result.save(out / "run.h5")
+    summary = result.summary()
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    if figures and result.t.size > 1:
+        from twinlift.viz.plots import paper_figures
+
+        paper_figures(result, out)
+    return summary
+
+
+def _final_error_table(summaries: dict[str, dict]) -> str:
+    names = list(summaries)
+    width = max(12, *(len(n) for n in names))
+    lines = ["final errors at t = T" + "".join(f"  {n:>{width}}" for n in names)]
+    for key in ERROR_NAMES:
+        lines.append(f"  |{key}|".ljust(21) + "".join(
+            f"  {summaries[n]['final'][key]:>{width}.3e}" for n in names))
+    lines.append("  min tension (N)".ljust(21) + "".join(
+        f"  {min(summaries[n]['tension_min']):>{width}.3f}" for n in names))
+    lines.append("  peak |u| (N)".ljust(21) + "".join(
+        f"  {max(summaries[n]['u_peak']):>{width}.3f}" for n in names))
+    return "\n".join(lines)
+
+
+def _simulate_quietly(scenario, **overrides):
+    from twinlift.simulate import simulate
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", InitialStateProjectedWarning)
+        result = simulate(scenario, **overrides)
+    notes = [str(w.message) for w in caught if issubclass(w.category, InitialStateProjectedWarning)]
+    return result, notes
+
+
+def cmd_reproduce(args) -> int:
+    from twinlift.scenario import Scenario
+
+    summaries = {}
+    status = EXIT_OK
+    for preset in ("paper", "paper-physical"):
+        scenario = Scenario.preset(preset)
+        result, notes = _simulate_quietly(scenario)
+        if not args.quiet:
+            for note in notes:
+                print(f"[{preset}] note: {note}")
+        summaries[preset] = _write_run(result, args.out / preset, figures=True)
+        if not result.ok:
+            print(f"[{preset}] {result.failure_message()}", file=sys.stderr)
+            status = EXIT_FAILED_RUN
+    print(_final_error_table(summaries))
+    if not args.quiet:
+        print(f"figures, run.h5 and summary.json in {args.out}/<preset>/")
+    return status
+
+
+def cmd_run(args) -> int:
+    from twinlift.scenario import Scenario, load_scenario
+
+    if (args.scenario is None) == (args.preset is None):
+        raise ScenarioError("give either a scenario file or --preset NAME (exactly one)",
+                            field="scenario")
+    scenario = load_scenario(args.scenario) if args.scenario else Scenario.preset(args.preset)
+    overrides = {k: getattr(args, k) for k in ("integrator", "dt", "duration", "feedforward")
+                 if getattr(args, k) is not None}
+    result, notes = _simulate_quietly(scenario, **overrides)
+    if not args.quiet:
+        for note in notes:
+            print(f"note: {note}")
+    out = args.out or Path("out") / scenario.name
+    summary = _write_run(result, out, figures=not args.no_figures)
+    print(_final_error_table({scenario.name: summary}))
+    for event in result.events:
+        if not event.fatal and not args.quiet:
+            print(f"event: {event.message}")
+    if not result.ok:
+        print(f"twinlift: run stopped: {result.failure_message()} "
+              f"(partial result saved in {out})", file=sys.stderr)
+        return EXIT_FAILED_RUN
+    if not args.quiet:
+        print(f"run.h5, summary.json and figures in {out}/")
+    return EXIT_OK
+
+
+def cmd_scenario(args) -> int:
+    from twinlift.scenario import PRESETS, Scenario, load_scenario
+
+    if args.scenario_command == "show":
+        sys.stdout.write(Scenario.preset(args.preset).to_toml())
+    elif args.scenario_command == "list":
+        for name in sorted(PRESETS):
+            print(f"{name:16s} {Scenario.preset(name).description}")
+    else:
+        sc = load_scenario(args.file)
+        print(f"{args.file}: valid scenario {sc.name!r} ({sc.model} model, "
+              f"{sc.solver.integrator}, dt = {sc.solver.dt} s, T = {sc.solver.duration} s)")
+    return EXIT_OK
+
+
+COMMANDS = {"reproduce": cmd_reproduce, "run": cmd_run, "scenario": cmd_scenario}
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return COMMANDS[args.command](args)
+    except ScenarioError as exc:
+        print(f"twinlift: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("twinlift: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

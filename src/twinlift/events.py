@@ -1,0 +1,78 @@
+"""Events a run records: what happened, when, to which cable, and how large it was.
+
+The kernels write events as integer codes into preallocated arrays; :func:`decode_events` turns
+them into :class:`Event` objects with a one-line message. ``fatal`` events stop the run at that
+sample; everything computed before it is kept.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from twinlift.layout import ERROR_NAMES
+
+EV_TENSION_NEGATIVE = 1  # reduced model: predicted T_j < 0 (taut-cable model invalid); run goes on
+EV_TENSION_RESTORED = 2  # T_j >= 0 again after EV_TENSION_NEGATIVE
+EV_CABLE_FORCE_SINGULAR = 3  # |μ̃_j| below min_cable_force: q̃_j undefined; fatal
+EV_NON_FINITE = 4  # a non-finite state, control or tension; fatal
+EV_DIVERGED = 5  # an error norm beyond divergence_limit; fatal
+
+MAX_EVENTS = 1024
+
+#: code -> (kind, fatal)
+EVENT_KINDS: dict[int, tuple[str, bool]] = {
+    EV_TENSION_NEGATIVE: ("tension_negative", False),
+    EV_TENSION_RESTORED: ("tension_restored", False),
+    EV_CABLE_FORCE_SINGULAR: ("cable_force_singular", True),
+    EV_NON_FINITE: ("non_finite", True),
+    EV_DIVERGED: ("diverged", True),
+}
+
+#: what EV_NON_FINITE's index names
+NON_FINITE_QUANTITIES = ("state", "control u_j", "tension T_j", "error norm")
+
+
+@dataclass(frozen=True)
+class Event:
+    """One event. ``index`` is the cable (1, 2), an error-norm index, or a quantity code."""
+
+    kind: str
+    time: float  # s
+    step: int
+    index: int
+    value: float
+    fatal: bool
+    message: str
+
+    def as_dict(self) -> dict:
+        return {"kind": self.kind, "time": self.time, "step": self.step, "index": self.index,
+                "value": self.value, "fatal": self.fatal, "message": self.message}
+
+
+def _message(code: int, time: float, index: int, value: float) -> str:
+    at = f"at t = {time:.6g} s"
+    if code == EV_TENSION_NEGATIVE:
+        return (f"taut-cable model invalid {at}: predicted tension T_{index} = {value:.6g} N < 0 "
+                f"(cable {index} would go slack)")
+    if code == EV_TENSION_RESTORED:
+        return f"tension T_{index} = {value:.6g} N is positive again {at}"
+    if code == EV_CABLE_FORCE_SINGULAR:
+        return (f"desired cable force |mu_tilde_{index}| = {value:.3g} N below min_cable_force "
+                f"{at}: the desired cable direction is undefined")
+    if code == EV_NON_FINITE:
+        return f"non-finite {NON_FINITE_QUANTITIES[index]} {at}"
+    if code == EV_DIVERGED:
+        return (f"diverged {at}: |{ERROR_NAMES[index]}| = {value:.6g} exceeds "
+                f"solver.divergence_limit")
+    return f"event code {code} {at}"
+
+
+def decode_events(codes, steps, indices, values, n_events: int, dt: float) -> tuple[Event, ...]:
+    """Events from the kernel's arrays (the first ``n_events`` rows); times are ``step·dt``."""
+    out = []
+    for n in range(min(n_events, len(codes))):
+        code, step, index, value = int(codes[n]), int(steps[n]), int(indices[n]), float(values[n])
+        kind, fatal = EVENT_KINDS.get(code, (f"code_{code}", False))
+        time = step * dt
+        out.append(Event(kind, time, step, index, value, fatal, _message(code, time, index, value)))
+    return tuple(out)

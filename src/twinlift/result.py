@@ -1,0 +1,149 @@
+"""The result of one simulation: named time series, events, status and the scenario.
+
+Arrays are read-only views; shapes use ``n`` for the number of recorded samples (``n_steps + 1``
+for a completed run, fewer for a run stopped by a fatal event).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from twinlift.events import Event
+from twinlift.layout import ERROR_NAMES, STATE_FIELDS
+from twinlift.models.reduced import quadrotor_positions
+
+if TYPE_CHECKING:
+    from twinlift.scenario import Scenario
+
+
+def _frozen(a: np.ndarray) -> np.ndarray:
+    a = np.ascontiguousarray(a)
+    a.flags.writeable = False
+    return a
+
+
+@dataclass(frozen=True, eq=False)
+class Result:
+    """A closed-loop run.
+
+    Attributes
+    ----------
+    scenario : Scenario
+        The scenario as run (overrides applied).
+    t : (n,) s
+    state : (n, 24)
+        Reduced state, layout of :mod:`twinlift.layout`; named views in :attr:`states`.
+    inputs : (n, 2, 3) N
+        Thrust forces ``u_1, u_2`` (inertial frame) computed at each sample.
+    tensions : (n, 2) N
+        Cable tensions ``T_1, T_2`` from the tension solve with those inputs.
+    error_array : (n, 8)
+        Error norms in the order of :data:`twinlift.layout.ERROR_NAMES`; named in :attr:`errors`.
+    reference_array : (n, 2, 3)
+        Desired rod centre ``x_d`` (m) and direction ``q̃_r`` at each sample.
+    events : tuple of Event
+    status : {"completed", "stopped"}
+    """
+
+    scenario: Scenario
+    t: np.ndarray
+    state: np.ndarray
+    inputs: np.ndarray
+    tensions: np.ndarray
+    error_array: np.ndarray
+    reference_array: np.ndarray
+    events: tuple[Event, ...] = ()
+    status: str = "completed"
+    events_dropped: int = 0
+    _cache: dict = field(default_factory=dict, repr=False)
+
+    def __post_init__(self):
+        for name in ("t", "state", "inputs", "tensions", "error_array", "reference_array"):
+            object.__setattr__(self, name, _frozen(np.asarray(getattr(self, name), dtype=float)))
+
+    # ------------------------------------------------------------------ named views
+    @property
+    def states(self) -> dict[str, np.ndarray]:
+        """``{"x_r": (n,3), "v_r", "q_r", "omega_r", "q_1", "omega_1", "q_2", "omega_2"}``."""
+        return {name: self.state[:, i:i + 3] for name, i in STATE_FIELDS.items()}
+
+    @property
+    def errors(self) -> dict[str, np.ndarray]:
+        """``{"e_x": (n,), ..., "e_w2": (n,)}``: norms of the error vectors of ``equations.md`` §4."""
+        return {name: self.error_array[:, i] for i, name in enumerate(ERROR_NAMES)}
+
+    @property
+    def reference(self) -> dict[str, np.ndarray]:
+        """``{"x_d": (n,3), "q_r_d": (n,3)}``."""
+        return {"x_d": self.reference_array[:, 0], "q_r_d": self.reference_array[:, 1]}
+
+    @property
+    def quad_positions(self) -> np.ndarray:
+        """Quadrotor positions ``x_Qj = p_j − L_c q_j``: (n, 2, 3) m."""
+        if "quad" not in self._cache:
+            self._cache["quad"] = _frozen(quadrotor_positions(self.state,
+                                                              self.scenario.params.to_array()))
+        return self._cache["quad"]
+
+    @property
+    def thrust_norms(self) -> np.ndarray:
+        """``|u_1|, |u_2|``: (n, 2) N."""
+        return np.linalg.norm(self.inputs, axis=2)
+
+    @property
+    def ok(self) -> bool:
+        """True when the run reached its final time without a fatal event."""
+        return self.status == "completed"
+
+    def failure_message(self) -> str:
+        fatal = [e for e in self.events if e.fatal]
+        return fatal[-1].message if fatal else ""
+
+    # ------------------------------------------------------------------ metrics
+    def settling_time(self, fraction: float = 0.02) -> float | None:
+        """First time after which ``|z(t)| ≤ fraction · max_t |z(t)|`` holds for good (s).
+
+        ``z`` is the 8-vector of error norms. ``None`` if the run never settles.
+        """
+        z = np.linalg.norm(self.error_array, axis=1)
+        if z.size == 0:
+            return None
+        above = np.nonzero(z > fraction * z.max())[0]
+        if above.size == 0:
+            return float(self.t[0])
+        last = above[-1]
+        return None if last + 1 >= z.size else float(self.t[last + 1])
+
+    def summary(self) -> dict:
+        """Final and peak error norms, peak thrusts, minimum tensions, settling time, events."""
+        empty = self.t.size == 0
+        return {
+            "scenario": self.scenario.name,
+            "status": self.status,
+            "integrator": self.scenario.solver.integrator,
+            "dt": self.scenario.solver.dt,
+            "t_final": None if empty else float(self.t[-1]),
+            "n_samples": int(self.t.size),
+            "final": {k: (None if empty else float(v[-1])) for k, v in self.errors.items()},
+            "max": {k: (None if empty else float(v.max())) for k, v in self.errors.items()},
+            "u_peak": [None, None] if empty else [float(v) for v in self.thrust_norms.max(axis=0)],
+            "tension_min": [None, None] if empty else [float(v) for v in self.tensions.min(axis=0)],
+            "settling_time": self.settling_time(),
+            "events": [e.as_dict() for e in self.events],
+            "events_dropped": self.events_dropped,
+        }
+
+    # ------------------------------------------------------------------ persistence
+    def save(self, path: str | Path) -> Path:
+        """Write the run to HDF5 (layout in ``docs/archive.md``); see :func:`twinlift.load_result`."""
+        from twinlift.io import save_result
+
+        return save_result(self, path)
+
+    def __repr__(self) -> str:
+        return (f"Result(scenario={self.scenario.name!r}, status={self.status!r}, "
+                f"samples={self.t.size}, events={len(self.events)})")

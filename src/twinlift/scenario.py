@@ -1,0 +1,236 @@
+"""Scenario = parameters + gains + reference + initial state + controller and solver options.
+
+A scenario is an immutable, validated pydantic model. It loads from and saves to TOML
+(:func:`load_scenario`, :meth:`Scenario.to_toml`); :meth:`Scenario.preset` gives the named
+presets. Any invalid value raises :class:`twinlift.ScenarioError` naming the field.
+
+Presets
+-------
+``paper``
+    ``equations.md`` §8 as printed: the paper's parameters, gains, Lissajous reference, initial
+    data, explicit Euler with h = 0.002 s for T = 20 s, and the rod coefficient the paper's
+    equations use, ``J_r = (2/3) m_r L_r²`` (errata E1–E3).
+``paper-physical``
+    The same with the inertia of a uniform thin rod about its centre, ``J_r = m_r L_r²/3``.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+from pydantic import Field, ValidationError, model_validator
+
+from twinlift._toml import dumps_model
+from twinlift.errors import ScenarioError, scenario_error_from
+from twinlift.layout import FEEDFORWARD_MODES, INTEGRATORS, STATE_FIELDS, STATE_SIZE
+from twinlift.params import Direction, Frozen, Gains, PhysicalParams, PositiveReal, Vec3
+from twinlift.reference import ConstantAttitude, LissajousPosition, Reference
+
+
+class InitialState(Frozen):
+    """Initial reduced state (m, m/s, unit vectors, rad/s). ``q``'s must be nonzero.
+
+    Values off the manifold (non-unit ``q``, non-tangent ``ω``) are accepted here as given and
+    projected by :func:`twinlift.simulate` with a warning saying by how much (E28).
+    """
+
+    x_r: Vec3 = Field(description="rod centre, m")
+    v_r: Vec3 = Field((0.0, 0.0, 0.0), description="rod centre velocity, m/s")
+    q_r: Direction = Field(description="rod direction, endpoint 1 -> 2 (normalised)")
+    omega_r: Vec3 = Field((0.0, 0.0, 0.0), description="rod angular velocity, rad/s (made tangent)")
+    q_1: Direction = Field(description="cable 1 direction, quadrotor -> rod (normalised)")
+    omega_1: Vec3 = Field((0.0, 0.0, 0.0), description="cable 1 angular velocity, rad/s")
+    q_2: Direction = Field(description="cable 2 direction, quadrotor -> rod (normalised)")
+    omega_2: Vec3 = Field((0.0, 0.0, 0.0), description="cable 2 angular velocity, rad/s")
+
+    def to_array(self) -> np.ndarray:
+        """(24,) state array in the layout of :mod:`twinlift.layout`, unprojected."""
+        x = np.empty(STATE_SIZE)
+        for name, start in STATE_FIELDS.items():
+            x[start:start + 3] = getattr(self, name)
+        return x
+
+
+class ControllerOptions(Frozen):
+    """Options of the geometric controller (``equations.md`` §4)."""
+
+    feedforward: Literal["exact", "no-cable-acceleration", "none"] = Field(
+        "exact", description="exact ω̃_j and ω̃_j'; drop ω̃_j'; or drop both")
+    min_cable_force: PositiveReal = Field(
+        1e-6, description="N; |μ̃_j| below this makes q̃_j undefined: the run stops with an event")
+
+    @property
+    def feedforward_code(self) -> int:
+        return FEEDFORWARD_MODES[self.feedforward]
+
+
+class SolverOptions(Frozen):
+    """Time integration: method, step, horizon, and the divergence guard."""
+
+    integrator: Literal["euler", "rk4-zoh", "rk4"] = Field(
+        "euler", description="euler (paper), rk4-zoh (control held), rk4 (continuous control)")
+    dt: PositiveReal = Field(0.002, description="time step h, s")
+    duration: PositiveReal = Field(20.0, description="final time T, s")
+    divergence_limit: PositiveReal = Field(
+        1e3, description="the run stops when any error norm exceeds this (SI units of the norm)")
+
+    @model_validator(mode="after")
+    def _step_fits_horizon(self):
+        if self.dt > self.duration:
+            raise ValueError(f"dt = {self.dt} must not exceed duration = {self.duration}")
+        return self
+
+    @property
+    def n_steps(self) -> int:
+        """Number of steps: ``ceil(duration/dt)`` (the last sample is at ``n_steps * dt``)."""
+        return max(1, math.ceil(self.duration / self.dt - 1e-9))
+
+    @property
+    def integrator_code(self) -> int:
+        return INTEGRATORS[self.integrator]
+
+
+class Scenario(Frozen):
+    """Everything that defines one closed-loop simulation. Immutable; use :meth:`replace`."""
+
+    name: str = "custom"
+    description: str = ""
+    model: Literal["reduced"] = Field("reduced", description="plant model (equations.md §3)")
+    params: PhysicalParams
+    gains: Gains
+    reference: Reference
+    initial: InitialState
+    controller: ControllerOptions = ControllerOptions()
+    solver: SolverOptions = SolverOptions()
+
+    # ---------------------------------------------------------------- construction
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> Scenario:
+        """Validate a nested dict (as read from TOML); raises :class:`ScenarioError`."""
+        if not isinstance(data, dict):
+            raise ScenarioError(f"a scenario must be a table of keys, got {type(data).__name__}")
+        try:
+            return cls.model_validate(data)
+        except ValidationError as exc:
+            raise scenario_error_from(exc, cls) from None
+
+    @classmethod
+    def preset(cls, name: str) -> Scenario:
+        """A named preset (see :data:`PRESETS`)."""
+        try:
+            factory = PRESETS[name]
+        except KeyError:
+            raise ScenarioError(
+                f"preset = {name!r}: unknown preset; allowed: {', '.join(sorted(PRESETS))}",
+                field="preset") from None
+        return factory()
+
+    def replace(self, changes: dict[str, Any] | None = None, **top_level: Any) -> Scenario:
+        """A validated copy with fields changed.
+
+        ``changes`` maps dotted paths to values (``{"solver.dt": 1e-3, "params.J_r": 0.2}``);
+        keyword arguments replace top-level fields (``name="variant"``).
+        """
+        data = self.to_dict()
+        for path, value in {**(changes or {}), **top_level}.items():
+            node = data
+            keys = path.split(".")
+            for key in keys[:-1]:
+                if not isinstance(node.get(key), dict):
+                    node[key] = {}
+                node = node[key]
+            node[keys[-1]] = value.model_dump(mode="json") if isinstance(value, Frozen) else value
+        return Scenario.from_dict(data)
+
+    # ---------------------------------------------------------------- serialisation
+    def to_dict(self) -> dict[str, Any]:
+        """Plain nested dict (lists, floats, strings); ``None`` fields are omitted."""
+        return self.model_dump(mode="json", exclude_none=True)
+
+    def to_toml(self) -> str:
+        """TOML text; :func:`scenario_from_toml` of it gives back an equal scenario."""
+        return dumps_model(self)
+
+    def save(self, path: str | Path) -> Path:
+        path = Path(path)
+        path.write_text(self.to_toml())
+        return path
+
+    # ---------------------------------------------------------------- kernel inputs
+    def time_grid(self) -> np.ndarray:
+        """Sample times ``k dt``, k = 0..n_steps: (n_steps+1,) s."""
+        return np.arange(self.solver.n_steps + 1) * self.solver.dt
+
+
+def scenario_from_toml(text: str, source: str = "<string>") -> Scenario:
+    """Parse and validate TOML text; malformed TOML is a :class:`ScenarioError` too."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{source}: malformed TOML: {exc}", field="<toml>") from None
+    return Scenario.from_dict(data)
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read a scenario TOML file."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise ScenarioError(f"{path}: cannot read scenario file: {exc.strerror}",
+                            field="<file>") from None
+    return scenario_from_toml(text, source=str(path))
+
+
+# ------------------------------------------------------------------------------------------------
+# presets
+# ------------------------------------------------------------------------------------------------
+
+PAPER_M_Q = 0.755
+PAPER_M_R = 0.5
+PAPER_L_R = 1.0
+PAPER_L_C = 1.0
+
+
+def _paper(J_r: float, name: str, description: str) -> Scenario:
+    """``equations.md`` §8 with a given rod inertia about the centre."""
+    return Scenario(
+        name=name,
+        description=description,
+        params=PhysicalParams(m_Q=PAPER_M_Q, m_r=PAPER_M_R, L_r=PAPER_L_R, L_c=PAPER_L_C, J_r=J_r,
+                              g=9.81),
+        gains=Gains(k_x=9.0, k_v=6.0, k_qr=2.0, k_wr=2.0 * math.sqrt(2.0), k_q1=36.0, k_q2=36.0,
+                    k_w1=12.0, k_w2=12.0),
+        reference=Reference(
+            position=LissajousPosition(amplitude=(1.2, 4.2, 0.0),
+                                       angular_frequency=(0.4 * math.pi, 0.2 * math.pi, 0.0),
+                                       phase=(0.0, 0.5 * math.pi, 0.0), offset=(0.0, 0.0, -0.5)),
+            attitude=ConstantAttitude(direction=(0.0, 1.0, 0.0)),
+        ),
+        # printed values, off the manifold (E28): simulate() projects them with a warning
+        initial=InitialState(x_r=(1.0, 4.9, -1.0), v_r=(1.2, 0.55, 0.15), q_r=(0.24, 0.97, -0.1),
+                             omega_r=(0.1, -0.1, 0.0), q_1=(0.53, 0.63, -0.56),
+                             omega_1=(0.0, 0.0, 0.0), q_2=(0.48, 0.67, -0.56),
+                             omega_2=(0.0, 0.0, 0.0)),
+        solver=SolverOptions(integrator="euler", dt=0.002, duration=20.0),
+    )
+
+
+def paper() -> Scenario:
+    return _paper((2.0 / 3.0) * PAPER_M_R * PAPER_L_R**2, "paper",
+                  "Goodman & Colombo, Simulation Results, as printed: J_r = (2/3) m_r L_r^2 "
+                  "(the coefficient the paper's equations use), Euler, h = 0.002 s, T = 20 s.")
+
+
+def paper_physical() -> Scenario:
+    return _paper(PAPER_M_R * PAPER_L_R**2 / 3.0, "paper-physical",
+                  "The paper's simulation with the uniform-rod inertia about the centre, "
+                  "J_r = m_r L_r^2 / 3 (errata E1-E3).")
+
+
+#: preset name -> factory
+PRESETS = {"paper": paper, "paper-physical": paper_physical}

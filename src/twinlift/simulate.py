@@ -1,0 +1,264 @@
+"""The closed-loop time loop: one compiled kernel, one Python entry point.
+
+:func:`simulate` validates overrides, projects the initial state onto the manifold (warning by
+how much, E28), samples the reference on the time grid, runs :func:`run_closed_loop` and wraps
+the arrays in a :class:`twinlift.Result`. Failures are data: a fatal event stops the run at that
+sample, everything before it is kept, and ``Result.status`` says ``"stopped"``.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+from numba import njit
+
+from twinlift.control.geometric import control_terms, error_norms_into
+from twinlift.errors import InitialStateProjectedWarning, ScenarioError
+from twinlift.events import (
+    EV_CABLE_FORCE_SINGULAR,
+    EV_DIVERGED,
+    EV_NON_FINITE,
+    EV_TENSION_NEGATIVE,
+    EV_TENSION_RESTORED,
+    MAX_EVENTS,
+    decode_events,
+)
+from twinlift.integrators import closed_loop_step
+from twinlift.layout import ERROR_SIZE, INT_RK4, SPHERE_PAIRS, STATE_SIZE
+from twinlift.models.reduced import solve_tensions
+from twinlift.reference import sample_reference
+from twinlift.result import Result
+from twinlift.scenario import Scenario
+
+STATUS_COMPLETED = 0
+STATUS_STOPPED = 1
+
+
+@njit(cache=True)
+def _push_event(events_code, events_step, events_index, events_value, n_events, code, step,
+                index, value):
+    if n_events < events_code.size:
+        events_code[n_events] = code
+        events_step[n_events] = step
+        events_index[n_events] = index
+        events_value[n_events] = value
+    return n_events + 1
+
+
+@njit(cache=True)
+def _all_finite(a):
+    for v in a.flat:
+        if not np.isfinite(v):
+            return False
+    return True
+
+
+@njit(cache=True)
+def run_closed_loop(x0, n_steps, dt, xd, qd, ref_stride, p_ctrl, p_plant, gains, ff_mode, method,
+                    min_cable_force, divergence_limit, states, inputs, tensions, errors,
+                    events_code, events_step, events_index, events_value):
+    """Integrate the reduced closed loop from ``x0`` for ``n_steps`` steps of ``dt``.
+
+    Sample k (time ``k dt``) records the state, the control ``u_j`` computed from it (applied over
+    the step by ``euler``/``rk4-zoh``; the first-stage value for ``rk4``), the tensions of the
+    tension solve with that control, and the eight error norms.
+
+    Shapes: ``x0`` (24,); ``xd, qd`` (m, 5, 3) with sample k at row ``k * ref_stride``
+    (``ref_stride = 2`` on the half-step grid that ``rk4`` needs); outputs ``states``
+    (n_steps+1, 24), ``inputs`` (n_steps+1, 2, 3), ``tensions`` (n_steps+1, 2), ``errors``
+    (n_steps+1, 8); event arrays (MAX_EVENTS,).
+
+    Returns ``(n_samples, n_events, status)``: rows ``[:n_samples]`` are valid and finite.
+    """
+    x = x0.copy()
+    x_next = np.empty(STATE_SIZE)
+    work = np.empty((5, STATE_SIZE))
+    err = np.empty(ERROR_SIZE)
+    n_events = 0
+    n_samples = 0
+    status = STATUS_COMPLETED
+    slack_1 = False
+    slack_2 = False
+    for k in range(n_steps + 1):
+        i_ref = k * ref_stride
+        terms = control_terms(x, xd[i_ref], qd[i_ref], p_ctrl, gains, ff_mode)
+        n_1 = terms.C1.n
+        n_2 = terms.C2.n
+        if not (n_1 >= min_cable_force and n_2 >= min_cable_force):  # also catches NaN
+            j, n_j = (1, n_1) if not n_1 >= min_cable_force else (2, n_2)
+            n_events = _push_event(events_code, events_step, events_index, events_value,
+                                   n_events, EV_CABLE_FORCE_SINGULAR, k, j, n_j)
+            status = STATUS_STOPPED
+            break
+        u_1 = terms.C1.u
+        u_2 = terms.C2.u
+        T_1, T_2 = solve_tensions(x, u_1, u_2, p_plant)
+        error_norms_into(terms, err)
+        bad = -1
+        if not (np.isfinite(u_1[0]) and np.isfinite(u_1[1]) and np.isfinite(u_1[2])
+                and np.isfinite(u_2[0]) and np.isfinite(u_2[1]) and np.isfinite(u_2[2])):
+            bad = 1
+        elif not (np.isfinite(T_1) and np.isfinite(T_2)):
+            bad = 2
+        elif not _all_finite(err):
+            bad = 3
+        if bad >= 0:
+            n_events = _push_event(events_code, events_step, events_index, events_value,
+                                   n_events, EV_NON_FINITE, k, bad, np.nan)
+            status = STATUS_STOPPED
+            break
+
+        states[k] = x
+        for c in range(3):
+            inputs[k, 0, c] = u_1[c]
+            inputs[k, 1, c] = u_2[c]
+        tensions[k, 0] = T_1
+        tensions[k, 1] = T_2
+        errors[k] = err
+        n_samples = k + 1
+
+        # taut-cable validity (reduced model): record each onset and end of T_j < 0
+        if (T_1 < 0.0) != slack_1:
+            slack_1 = T_1 < 0.0
+            code = EV_TENSION_NEGATIVE if slack_1 else EV_TENSION_RESTORED
+            n_events = _push_event(events_code, events_step, events_index, events_value,
+                                   n_events, code, k, 1, T_1)
+        if (T_2 < 0.0) != slack_2:
+            slack_2 = T_2 < 0.0
+            code = EV_TENSION_NEGATIVE if slack_2 else EV_TENSION_RESTORED
+            n_events = _push_event(events_code, events_step, events_index, events_value,
+                                   n_events, code, k, 2, T_2)
+
+        worst = 0
+        for i in range(ERROR_SIZE):
+            if err[i] > err[worst]:
+                worst = i
+        if err[worst] > divergence_limit:
+            n_events = _push_event(events_code, events_step, events_index, events_value,
+                                   n_events, EV_DIVERGED, k, worst, err[worst])
+            status = STATUS_STOPPED
+            break
+        if k == n_steps:
+            break
+
+        closed_loop_step(method, x, i_ref, dt, xd, qd, p_ctrl, p_plant, gains, ff_mode, u_1, u_2,
+                         work, x_next)
+        if not _all_finite(x_next):
+            n_events = _push_event(events_code, events_step, events_index, events_value,
+                                   n_events, EV_NON_FINITE, k + 1, 0, np.nan)
+            status = STATUS_STOPPED
+            break
+        x[:] = x_next
+    return n_samples, n_events, status
+
+
+def project_initial_state(x0: np.ndarray, warn: bool = True) -> tuple[np.ndarray, dict[str, float]]:
+    """Normalise the unit vectors of a (24,) state and project each ω onto its tangent plane.
+
+    Returns the projected copy and the deviations that were removed: ``|q| − 1`` and ``ω·q̂``
+    for ``q_r, q_1, q_2``. Warns (:class:`InitialStateProjectedWarning`) when any exceeds 1e-12.
+    """
+    x = np.array(x0, dtype=float)
+    names = ("q_r", "q_1", "q_2")
+    omegas = ("omega_r", "omega_1", "omega_2")
+    removed: dict[str, float] = {}
+    for (iq, iw), qname, wname in zip(SPHERE_PAIRS, names, omegas, strict=True):
+        q = x[iq:iq + 3]
+        length = float(np.linalg.norm(q))
+        q_unit = q / length
+        normal = float(x[iw:iw + 3] @ q_unit)
+        removed[f"|{qname}| - 1"] = length - 1.0
+        removed[f"{wname}.{qname}"] = normal
+        x[iq:iq + 3] = q_unit
+        x[iw:iw + 3] -= normal * q_unit
+    off = {k: v for k, v in removed.items() if abs(v) > 1e-12}
+    if warn and off:
+        detail = ", ".join(f"{k} = {v:+.3g}" for k, v in off.items())
+        warnings.warn(f"initial state was off the manifold and has been projected: {detail}",
+                      InitialStateProjectedWarning, stacklevel=3)
+    return x, removed
+
+
+#: keyword overrides of simulate() -> dotted scenario path
+OVERRIDES = {
+    "integrator": "solver.integrator",
+    "dt": "solver.dt",
+    "duration": "solver.duration",
+    "divergence_limit": "solver.divergence_limit",
+    "feedforward": "controller.feedforward",
+}
+
+
+def simulate(scenario: Scenario, *, integrator: str | None = None, dt: float | None = None,
+             duration: float | None = None, divergence_limit: float | None = None,
+             feedforward: str | None = None, raise_on_failure: bool = False) -> Result:
+    """Simulate the closed loop of a scenario; keyword options override the scenario's own.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    integrator : {"euler", "rk4-zoh", "rk4"}, optional
+    dt, duration : float, optional
+        Step and horizon (s).
+    divergence_limit : float, optional
+        The run stops when any error norm exceeds it.
+    feedforward : {"exact", "no-cable-acceleration", "none"}, optional
+    raise_on_failure : bool
+        Raise ``RuntimeError`` (with the event message) instead of returning a stopped Result.
+
+    Returns
+    -------
+    Result
+        Time series, events and status; ``status == "stopped"`` if a fatal event ended the run.
+    """
+    if not isinstance(scenario, Scenario):
+        raise ScenarioError(f"scenario: expected a twinlift.Scenario, got {type(scenario).__name__}")
+    given = {"integrator": integrator, "dt": dt, "duration": duration,
+             "divergence_limit": divergence_limit, "feedforward": feedforward}
+    changes = {OVERRIDES[k]: v for k, v in given.items() if v is not None}
+    sc = scenario.replace(changes) if changes else scenario
+
+    x0, _ = project_initial_state(sc.initial.to_array())
+    solver = sc.solver
+    n_steps = solver.n_steps
+    t = np.arange(n_steps + 1) * solver.dt
+    if solver.integrator_code == INT_RK4:
+        ref_stride = 2
+        t_ref = np.arange(2 * n_steps + 1) * (0.5 * solver.dt)
+    else:
+        ref_stride = 1
+        t_ref = t
+    xd, qd = sample_reference(sc.reference, t_ref)
+    params = sc.params.to_array()
+
+    states = np.empty((n_steps + 1, STATE_SIZE))
+    inputs = np.empty((n_steps + 1, 2, 3))
+    tensions = np.empty((n_steps + 1, 2))
+    errors = np.empty((n_steps + 1, ERROR_SIZE))
+    ev_code = np.zeros(MAX_EVENTS, dtype=np.int64)
+    ev_step = np.zeros(MAX_EVENTS, dtype=np.int64)
+    ev_index = np.zeros(MAX_EVENTS, dtype=np.int64)
+    ev_value = np.zeros(MAX_EVENTS)
+    n_samples, n_events, status = run_closed_loop(
+        x0, n_steps, solver.dt, xd, qd, ref_stride, params, params, sc.gains.to_array(),
+        sc.controller.feedforward_code, solver.integrator_code, sc.controller.min_cable_force,
+        solver.divergence_limit, states, inputs, tensions, errors, ev_code, ev_step, ev_index,
+        ev_value)
+    events = decode_events(ev_code, ev_step, ev_index, ev_value, n_events, solver.dt)
+    result = Result(
+        scenario=sc,
+        t=t[:n_samples],
+        state=states[:n_samples],
+        inputs=inputs[:n_samples],
+        tensions=tensions[:n_samples],
+        error_array=errors[:n_samples],
+        reference_array=np.stack([xd[: n_samples * ref_stride: ref_stride, 0],
+                                  qd[: n_samples * ref_stride: ref_stride, 0]], axis=1),
+        events=events,
+        status="completed" if status == STATUS_COMPLETED else "stopped",
+        events_dropped=max(0, n_events - MAX_EVENTS),
+    )
+    if raise_on_failure and not result.ok:
+        raise RuntimeError(result.failure_message())
+    return result
