@@ -26,6 +26,7 @@ import subprocess
 import sys
 import tempfile
 import time
+import warnings
 from collections.abc import Callable
 from pathlib import Path
 
@@ -139,6 +140,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     import twinlift as tl
 
+    # the paper's printed initial data is projected onto the manifold (section 8): expected
+    warnings.simplefilter("ignore", tl.InitialStateProjectedWarning)
     scenario = tl.Scenario.preset("paper")
     numbers: dict[str, float] = {}
 

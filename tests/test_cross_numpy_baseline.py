@@ -6,6 +6,7 @@ run the paper scenario for 1 s (500 Euler steps), and every recorded series must
 """
 
 import sys
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -43,13 +44,6 @@ def assert_series_close(mine, reference, name: str) -> None:
     np.testing.assert_allclose(mine, reference, rtol=RTOL, atol=RTOL * scale, err_msg=name)
 
 
-def _series(result, key: str):
-    """A recorded series of a twinlift result: in ``result.states`` or as an attribute."""
-    if key in result.states:
-        return result.states[key]
-    return getattr(result, key)
-
-
 @pytest.fixture(scope="module")
 def baseline():
     return numpy_baseline.run_paper_baseline(duration=DURATION)
@@ -60,7 +54,10 @@ def twinlift_result():
     # imported here, not at module level, so that the vector test runs without the compiled core
     import twinlift as tl
 
-    return tl.simulate(tl.Scenario.preset("paper"), duration=DURATION)
+    # the paper's printed initial data is off the manifold; projecting it is expected (section 8)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", tl.InitialStateProjectedWarning)
+        return tl.simulate(tl.Scenario.preset("paper"), duration=DURATION)
 
 
 def test_baseline_matches_conformance_vectors():
@@ -72,18 +69,25 @@ def test_baseline_matches_conformance_vectors():
     assert worst["desired"] < 1e-12
 
 
+def test_twinlift_run_completed(twinlift_result):
+    assert twinlift_result.ok, twinlift_result.failure_message()
+
+
 def test_time_grid_agrees(twinlift_result, baseline):
     assert_series_close(twinlift_result.t, baseline["t"], "t")
 
 
 @pytest.mark.parametrize("key", STATE_KEYS)
 def test_states_agree(twinlift_result, baseline, key):
-    assert_series_close(_series(twinlift_result, key), baseline[key], key)
+    assert_series_close(twinlift_result.states[key], baseline[key], key)
 
 
-@pytest.mark.parametrize("key", ("u", "T"))
-def test_control_and_tensions_agree(twinlift_result, baseline, key):
-    assert_series_close(_series(twinlift_result, key), baseline[key], key)
+def test_thrust_forces_agree(twinlift_result, baseline):
+    assert_series_close(twinlift_result.inputs, baseline["u"], "u")  # (n+1, 2, 3) N
+
+
+def test_tensions_agree(twinlift_result, baseline):
+    assert_series_close(twinlift_result.tensions, baseline["T"], "T")  # (n+1, 2) N
 
 
 @pytest.mark.parametrize("key", ERROR_KEYS)

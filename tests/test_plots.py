@@ -71,7 +71,8 @@ def make_result(T: float = 20.0, h: float = 0.01, rate: float = 0.6, events=(),
 
 @pytest.fixture(scope="module")
 def result() -> FakeResult:
-    return make_result(events=[(5.0, "gain_switch", "gains changed at t=5 s")])
+    return make_result(events=[(5.0, "gain_switch", "gains changed at t=5 s")],
+                       name="paper-physical")
 
 
 @pytest.fixture(scope="module")
@@ -82,20 +83,20 @@ def written(result, tmp_path_factory) -> dict:
     slack = make_result(slack=True, events=[(2.0, "slack", "cable 1 went slack")])
     runs = [make_result(rate=r, T=10.0) for r in (0.3, 0.6, 1.2)]
     refs: list[weakref.ref] = []
+    titles: list[tuple[str, str]] = []
     with pytest.MonkeyPatch.context() as mp:
         for builder in BUILDERS:
-            mp.setattr(plots, builder, _spy(getattr(plots, builder), refs))
+            mp.setattr(plots, builder, _spy(getattr(plots, builder), refs, titles))
         got = {
             "out": out,
             "slack": slack,
-            "paper": plots.paper_figures(make_result(name="paper-physical"), out / "new" / "dir"),
-            "fig2": plots.figure2_errors(result, out / "sub" / "fig2"),
-            "fig2log": plots.figure2_errors(result, out / "fig2log", log=True),
-            "fig3": plots.figure3_paths(result, out / "fig3"),
+            "paper": plots.paper_figures(result, out / "new" / "dir"),
+            "fig2log": plots.figure2_errors(result, out / "sub" / "fig2log", log=True),
             "tension": plots.tension_plot(slack, out / "tension"),
             "compare": plots.compare_runs(runs, ["slow", "nominal", "fast"], out / "cmp"),
         }
     gc.collect()
+    got["titles"] = titles
     got["n_built"] = len(refs)
     got["n_alive"] = sum(r() is not None for r in refs)
     got["rc_changed"] = {k for k, v in matplotlib.rcParams.items() if rc_before.get(k) != v}
@@ -105,10 +106,12 @@ def written(result, tmp_path_factory) -> dict:
 BUILDERS = ("_build_figure2", "_build_figure3", "_build_tension", "_build_compare")
 
 
-def _spy(builder, refs):
+def _spy(builder, refs, titles=None):
     def wrapper(*args, **kwargs):
         fig = builder(*args, **kwargs)
         refs.append(weakref.ref(fig))
+        if titles is not None:
+            titles.append((builder.__name__, fig.get_suptitle()))
         return fig
 
     return wrapper
@@ -145,14 +148,14 @@ def event_lines(ax) -> list:
 
 
 def test_figure2_files(written):
-    paths = written["fig2"]
-    assert paths == [written["out"] / "sub" / "fig2.png", written["out"] / "sub" / "fig2.pdf"]
+    paths = written["paper"]["figure2_errors"]
     assert_png_ok(paths[0])
     assert_pdf_vector(paths[1])
 
 
 def test_figure2_log_files(written):
     paths = written["fig2log"]
+    assert paths == [written["out"] / "sub" / "fig2log.png", written["out"] / "sub" / "fig2log.pdf"]
     assert_png_ok(paths[0])
     assert_pdf_vector(paths[1])
 
@@ -177,7 +180,7 @@ def test_figure2_layout_colours_and_data(result):
         np.testing.assert_allclose(ln.get_ydata(), unorm[:, j])
         assert "[N]" in ax.get_ylabel()
         assert "[s]" in ax.get_xlabel()
-    assert "paper" in fig._suptitle.get_text()
+    assert result.scenario.name in fig.get_suptitle()
     plots._close(fig)
 
 
@@ -234,7 +237,7 @@ def test_figure2_nonfinite_and_missing_errors():
 
 
 def test_figure3_files(written):
-    paths = written["fig3"]
+    paths = written["paper"]["figure3_paths"]
     assert [p.suffix for p in paths] == [".png", ".pdf"]
     assert_png_ok(paths[0])
     assert_pdf_vector(paths[1])
@@ -307,8 +310,8 @@ def test_tension_plot(written):
 # ----------------------------------------------------------------------------- bundles
 
 
-def test_paper_figures(written):
-    res = make_result(name="paper-physical")
+def test_paper_figures(written, result):
+    res = result
     out = written["out"] / "new" / "dir"
     got = written["paper"]
     assert set(got) == {"figure2_errors", "figure3_paths"}
@@ -317,12 +320,11 @@ def test_paper_figures(written):
     for paths in got.values():
         assert_png_ok(paths[0])
         assert_pdf_vector(paths[1])
-    fig = plots._build_figure2(res)
-    assert "paper-physical" in fig._suptitle.get_text()
-    plots._close(fig)
-    fig = plots._build_figure3(res)
-    assert "paper-physical" in fig._suptitle.get_text()
-    plots._close(fig)
+    # the first two figures built are paper_figures' Figure 2 and Figure 3
+    (b2, t2), (b3, t3) = written["titles"][:2]
+    assert (b2, b3) == ("_build_figure2", "_build_figure3")
+    assert res.scenario.name in t2 and "Figure 2" in t2
+    assert res.scenario.name in t3 and "Figure 3" in t3
 
 
 def test_compare_runs(written, tmp_path):
@@ -359,7 +361,7 @@ def test_stem_with_suffix(result, tmp_path, monkeypatch):
 
 def test_rendered_figures_are_released(written):
     """After real PNG + PDF rendering nothing keeps the figures alive."""
-    assert written["n_built"] == 7
+    assert written["n_built"] == 5
     assert written["n_alive"] == 0
     if "matplotlib.pyplot" in sys.modules:
         assert sys.modules["matplotlib.pyplot"].get_fignums() == []

@@ -64,6 +64,8 @@ def _allowed_keys(root: type[BaseModel], loc: tuple[Any, ...]) -> list[str]:
 def scenario_error_from(exc: ValidationError, root: type[BaseModel], prefix: str = "") -> ScenarioError:
     """One readable line from a pydantic ``ValidationError`` (the first error, plus a count)."""
     errors = exc.errors(include_url=False)
+    # a misspelt key also leaves its intended key "missing": report the typo, which is the cause
+    errors.sort(key=lambda e: e["type"] != "extra_forbidden")
     first = errors[0]
     loc = tuple(first["loc"])
     path = _format_loc(((prefix,) if prefix else ()) + loc)

@@ -1,0 +1,156 @@
+"""Shared helpers for the closed-loop, reduced-model, integrator and paper tests.
+
+Random draws come from seeded NumPy generators (one seed per parametrised case), so a failure
+names the seed that reproduces it. The helpers work on the flat arrays of
+:mod:`twinlift.layout`.
+"""
+
+from __future__ import annotations
+
+import functools
+import warnings
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+import twinlift as tl
+from twinlift import layout as L
+from twinlift.control.geometric import control_terms
+from twinlift.models.reduced import reduced_rhs
+from twinlift.reference import sample_reference
+
+E3 = np.array([0.0, 0.0, 1.0])
+
+SPHERES = {"q_r": (L.Q_R, L.W_R), "q_1": (L.Q_1, L.W_1), "q_2": (L.Q_2, L.W_2)}
+
+
+def unit(v):
+    v = np.asarray(v, dtype=float)
+    return v / np.linalg.norm(v)
+
+
+def random_tangent(rng, q, size):
+    """A random vector tangent to the unit sphere at ``q``, of norm ``size``."""
+    w = rng.normal(size=3)
+    w -= (w @ q) * q
+    return size * unit(w)
+
+
+def tilted_down(rng, max_angle):
+    """A unit vector at a random angle in (0, max_angle] from ``−e3`` (a cable direction)."""
+    angle = rng.uniform(0.1, 1.0) * max_angle
+    azimuth = rng.uniform(0.0, 2.0 * np.pi)
+    return np.array([np.sin(angle) * np.cos(azimuth), np.sin(angle) * np.sin(azimuth),
+                     -np.cos(angle)])
+
+
+def random_params(rng):
+    """(6,) parameters: free ``J_r`` (not any uniform-rod value) and ``L_r != L_c``."""
+    p = np.empty(L.PARAM_SIZE)
+    p[L.P_M_Q] = rng.uniform(0.4, 1.5)
+    p[L.P_M_R] = rng.uniform(0.2, 1.5)
+    p[L.P_L_R] = rng.uniform(0.4, 1.5)
+    p[L.P_L_C] = p[L.P_L_R] * rng.choice([-1, 1]) * rng.uniform(0.2, 0.6) + p[L.P_L_R]
+    p[L.P_J_R] = p[L.P_M_R] * p[L.P_L_R] ** 2 * rng.uniform(0.1, 1.5)
+    p[L.P_G] = 9.81
+    return p
+
+
+def random_gains(rng):
+    g = np.empty(L.GAIN_SIZE)
+    g[L.G_K_X] = rng.uniform(2.0, 12.0)
+    g[L.G_K_V] = rng.uniform(2.0, 8.0)
+    g[L.G_K_QR] = rng.uniform(1.0, 6.0)
+    g[L.G_K_WR] = rng.uniform(1.0, 5.0)
+    g[L.G_K_Q1], g[L.G_K_Q2] = rng.uniform(10.0, 40.0, size=2)
+    g[L.G_K_W1], g[L.G_K_W2] = rng.uniform(4.0, 15.0, size=2)
+    return g
+
+
+def random_reference(rng):
+    """A two-term sum-of-sines ``x_d`` and a rotating, wobbling ``q̃_r(t)`` (never constant)."""
+    position = tl.SinesPosition(
+        amplitude=rng.uniform(-1.0, 1.0, size=(2, 3)).tolist(),
+        angular_frequency=rng.uniform(0.2, 2.0, size=(2, 3)).tolist(),
+        phase=rng.uniform(0.0, 2.0 * np.pi, size=(2, 3)).tolist(),
+        offset=rng.normal(size=3).tolist())
+    attitude = tl.RotatingAttitude(
+        axis=rng.normal(size=3).tolist(), initial=rng.normal(size=3).tolist(),
+        angle=float(rng.uniform(0.0, 2.0 * np.pi)), rate=float(rng.uniform(0.3, 1.0)),
+        wobble_amplitude=float(rng.uniform(0.1, 0.5)),
+        wobble_frequency=float(rng.uniform(0.5, 2.0)),
+        wobble_phase=float(rng.uniform(0.0, 2.0 * np.pi)))
+    return tl.Reference(position=position, attitude=attitude)
+
+
+def random_state(rng, max_cable_angle=np.deg2rad(30.0), x_near=None):
+    """A reduced state on the manifold: rod tilted at most 45° from horizontal, cables within
+    ``max_cable_angle`` of ``−e3``, random velocities; ``x_r`` near ``x_near`` if given."""
+    x = np.empty(L.STATE_SIZE)
+    centre = np.zeros(3) if x_near is None else np.asarray(x_near)
+    x[L.X_R:L.X_R + 3] = centre + rng.normal(scale=0.5, size=3)
+    x[L.V_R:L.V_R + 3] = rng.normal(scale=0.5, size=3)
+    azimuth = rng.uniform(0.0, 2.0 * np.pi)
+    elevation = rng.uniform(-0.25, 0.25) * np.pi
+    q_r = np.array([np.cos(elevation) * np.cos(azimuth), np.cos(elevation) * np.sin(azimuth),
+                    np.sin(elevation)])
+    x[L.Q_R:L.Q_R + 3] = q_r
+    x[L.W_R:L.W_R + 3] = random_tangent(rng, q_r, rng.uniform(0.0, 1.0))
+    for iq, iw in ((L.Q_1, L.W_1), (L.Q_2, L.W_2)):
+        q = tilted_down(rng, max_cable_angle)
+        x[iq:iq + 3] = q
+        x[iw:iw + 3] = random_tangent(rng, q, rng.uniform(0.0, 1.5))
+    return x
+
+
+def sample(reference, t):
+    """``(xd, qd)``, each (5, 3), at one time ``t``."""
+    xd, qd = sample_reference(reference, np.array([float(t)]))
+    return xd[0], qd[0]
+
+
+def controls(x, reference, t, params, gains, ff_mode=L.FF_EXACT):
+    xd, qd = sample(reference, t)
+    return control_terms(np.ascontiguousarray(x, dtype=float), xd, qd, params, gains, ff_mode)
+
+
+def closed_loop_rhs(reference, params, gains, ff_mode=L.FF_EXACT):
+    """``f(t, x)`` of the continuous closed loop: controller at ``(x, t)`` applied to the plant."""
+
+    def f(t, x):
+        x = np.ascontiguousarray(x, dtype=float)
+        terms = controls(x, reference, t, params, gains, ff_mode)
+        out = np.empty(L.STATE_SIZE)
+        reduced_rhs(x, terms.C1.u, terms.C2.u, params, out)
+        return out
+
+    return f
+
+
+def flow(f, x0, t0, t1, rtol=1e-13):
+    """The closed-loop state at ``t1`` from ``x0`` at ``t0`` (DOP853; ``t1 < t0`` allowed)."""
+    if t1 == t0:
+        return np.array(x0, dtype=float)
+    sol = solve_ivp(f, (t0, t1), x0, method="DOP853", rtol=rtol, atol=rtol * 1e-2)
+    assert sol.success, sol.message
+    return sol.y[:, -1]
+
+
+def vector_error(a, b):
+    return float(np.linalg.norm(np.asarray(a, dtype=float) - np.asarray(b, dtype=float)))
+
+
+@functools.lru_cache(maxsize=None)
+def paper_run(preset="paper", **options):
+    """A cached :func:`twinlift.simulate` of a preset (options as keyword overrides)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", tl.InitialStateProjectedWarning)
+        return tl.simulate(tl.Scenario.preset(preset), **options)
+
+
+@pytest.fixture
+def rng(request):
+    """A generator seeded by the test's ``seed`` parameter (0 when not parametrised)."""
+    seed = request.node.callspec.params.get("seed", 0) if hasattr(request.node, "callspec") else 0
+    return np.random.default_rng(20240607 + 1000 * seed)

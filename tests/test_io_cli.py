@@ -1,0 +1,124 @@
+"""Run archive round trip, and the command line: outputs, exit codes, one-line errors."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import warnings
+
+import h5py
+import numpy as np
+import pytest
+
+import twinlift as tl
+from twinlift.cli import main
+
+
+@pytest.fixture(scope="module")
+def short_run():
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", tl.InitialStateProjectedWarning)
+        return tl.simulate(tl.Scenario.preset("paper"), duration=0.5)
+
+
+def test_hdf5_round_trip_is_identical(short_run, tmp_path):
+    path = short_run.save(tmp_path / "run.h5")
+    back = tl.load_result(path)
+    assert back.scenario == short_run.scenario
+    for name in ("t", "state", "inputs", "tensions", "error_array", "reference_array"):
+        np.testing.assert_array_equal(getattr(back, name), getattr(short_run, name))
+    assert back.events == short_run.events and back.status == short_run.status
+
+
+def test_hdf5_opens_with_plain_h5py(short_run, tmp_path):
+    path = short_run.save(tmp_path / "run.h5")
+    with h5py.File(path, "r") as f:
+        assert f.attrs["format"] == "twinlift-run"
+        assert f["t"].attrs["unit"] == "s"
+        assert f["state/x_r"].shape == (short_run.t.size, 3)
+        assert f["errors/e_x"].attrs["unit"] == "m"
+        assert f["inputs"].shape == (short_run.t.size, 2, 3)
+        assert "[params]" in f.attrs["scenario_toml"]
+        np.testing.assert_array_equal(f["quad_positions"][()], short_run.quad_positions)
+
+
+def test_load_result_rejects_other_files(tmp_path):
+    bad = tmp_path / "x.h5"
+    bad.write_bytes(b"not hdf5")
+    with pytest.raises(tl.ScenarioError, match="not a readable HDF5"):
+        tl.load_result(bad)
+
+
+def test_cli_scenario_show_round_trips(capsys):
+    assert main(["scenario", "show", "paper"]) == 0
+    text = capsys.readouterr().out
+    assert tl.scenario_from_toml(text) == tl.Scenario.preset("paper")
+
+
+def test_cli_run_writes_outputs(tmp_path, capsys):
+    scenario = tl.Scenario.preset("paper").replace({"solver.duration": 1.0}, name="short")
+    path = scenario.save(tmp_path / "short.toml")
+    out = tmp_path / "out"
+    assert main(["run", str(path), "--out", str(out), "--integrator", "rk4", "--quiet"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["integrator"] == "rk4" and summary["t_final"] == pytest.approx(1.0)
+    assert set(summary["final"]) == {"e_x", "e_v", "e_qr", "e_wr", "e_q1", "e_w1", "e_q2", "e_w2"}
+    assert (out / "run.h5").exists() and (out / "figure2_errors.pdf").exists()
+    assert "final errors" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(("argv", "needle"), [
+    (["scenario", "show", "nope"], "preset = 'nope'"),
+    (["run", "--preset", "paper", "--dt", "-1"], "--dt"),
+    (["run", "--preset", "paper", "--integrator", "leapfrog"], "--integrator"),
+    (["run"], "exactly one"),
+])
+def test_cli_bad_input_exits_2_with_one_line(argv, needle, capsys):
+    code = _exit_code(argv)
+    err = capsys.readouterr().err.strip()
+    assert code == 2
+    assert needle in err and len(err.splitlines()) == 1, err
+
+
+@pytest.mark.parametrize(("toml_edit", "field"), [
+    (("m_Q = 0.755", "m_Q = -0.755"), "params.m_Q"),
+    (("dt = 0.002", "dt = 0.0"), "solver.dt"),
+    (("m_Q = 0.755", "mq = 0.755"), "params.mq"),
+    (("q_1 = [0.53, 0.63, -0.56]", "q_1 = [0.0, 0.0, 0.0]"), "initial.q_1"),
+])
+def test_cli_bad_scenario_file_names_the_key(toml_edit, field, tmp_path, capsys):
+    text = tl.Scenario.preset("paper").to_toml()
+    old, new = toml_edit
+    assert old in text
+    path = tmp_path / "bad.toml"
+    path.write_text(text.replace(old, new, 1))
+    assert _exit_code(["run", str(path), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert field in err and len(err.splitlines()) == 1, err
+
+
+def test_cli_stopped_run_exits_1_and_keeps_partial_result(tmp_path, capsys):
+    # a tiny divergence limit makes the first sample "diverge": the run stops with an event
+    scenario = tl.Scenario.preset("paper").replace({"solver.divergence_limit": 1e-3,
+                                                    "solver.duration": 1.0})
+    path = scenario.save(tmp_path / "s.toml")
+    out = tmp_path / "o"
+    assert main(["run", str(path), "--out", str(out), "--no-figures", "--quiet"]) == 1
+    err = capsys.readouterr().err
+    assert "diverged" in err
+    back = tl.load_result(out / "run.h5")
+    assert back.status == "stopped" and back.t.size == 1 and back.events[-1].kind == "diverged"
+
+
+def test_console_script_entry_point():
+    proc = subprocess.run([sys.executable, "-m", "twinlift", "--version"], capture_output=True,
+                          text=True, check=False)
+    assert proc.returncode == 0 and proc.stdout.startswith("twinlift ")
+
+
+def _exit_code(argv):
+    try:
+        return main(argv)
+    except SystemExit as exc:  # argparse errors
+        return exc.code
