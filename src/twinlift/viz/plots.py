@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import contextlib
 import math
-from collections.abc import Iterable, Iterator, Mapping, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -198,6 +198,10 @@ def _scenario_name(result: Any) -> str:
     return str(name) if name else "unnamed"
 
 
+def _titled(text: str, result: Any) -> str:
+    return f"{text} \u2014 scenario \u201c{_scenario_name(result)}\u201d"
+
+
 def _error(result: Any, key: str, n: int) -> np.ndarray | None:
     errors = getattr(result, "errors", None) or {}
     if key not in errors:
@@ -351,7 +355,7 @@ def _build_figure2(result: Any, *, log: bool = False, title: str | None = None) 
         for ax in axes[2]:
             ax.set_xlabel("time $t$ [s]")
         if title is None:
-            title = f"Configuration errors and control magnitude \u2014 scenario \u201c{_scenario_name(result)}\u201d"
+            title = _titled("Configuration errors and control magnitude", result)
         if title:
             fig.suptitle(title, fontsize=10.5)
     return fig
@@ -463,7 +467,7 @@ def _build_figure3(result: Any, *, title: str | None = None,
         fig.legend(handles=handles, loc="lower center", ncol=6, frameon=False,
                    bbox_to_anchor=(0.5, 0.0))
         if title is None:
-            title = f"Load and quadrotor paths \u2014 scenario \u201c{_scenario_name(result)}\u201d"
+            title = _titled("Load and quadrotor paths", result)
         top = 0.98
         if title:
             fig.suptitle(title, fontsize=10.5, y=0.985)
@@ -525,7 +529,7 @@ def _build_tension(result: Any, *, title: str | None = None) -> Figure:
         ax.set_ylim(lo, hi)
         ax.legend(loc="lower right", ncol=2)
         if title is None:
-            title = f"Cable tensions \u2014 scenario \u201c{_scenario_name(result)}\u201d"
+            title = _titled("Cable tensions", result)
         if title:
             ax.set_title(title)
     return fig
@@ -545,14 +549,13 @@ def paper_figures(result: Any, out_dir: str | Path, *, log: bool = False) -> dic
     "figure3_paths": [...]}``."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    name = _scenario_name(result)
     return {
         "figure2_errors": figure2_errors(
             result, out / "figure2_errors", log=log,
-            title=f"Figure 2: configuration errors and control magnitude \u2014 scenario \u201c{name}\u201d"),
+            title=_titled("Figure 2: configuration errors and control magnitude", result)),
         "figure3_paths": figure3_paths(
             result, out / "figure3_paths",
-            title=f"Figure 3: load and quadrotor positions \u2014 scenario \u201c{name}\u201d"),
+            title=_titled("Figure 3: load and quadrotor positions", result)),
     }
 
 
