@@ -143,7 +143,7 @@ def run_closed_loop(x0, n_steps, dt, xd, qd, ref_stride, p_ctrl, p_plant, gains,
             break
 
         closed_loop_step(method, x, i_ref, dt, xd, qd, p_ctrl, p_plant, gains, ff_mode, u_1, u_2,
-                         work, x_next)
+                         T_1, T_2, work, x_next)
         if not _all_finite(x_next):
             n_events = _push_event(events_code, events_step, events_index, events_value,
                                    n_events, EV_NON_FINITE, k + 1, 0, np.nan)

@@ -102,12 +102,12 @@ def accelerations(x, u_1, u_2, T_1, T_2, params, force_r, torque_r):
 
 
 @njit(cache=True)
-def reduced_rhs(x, u_1, u_2, params, out):
-    """Time derivative of the reduced state into ``out`` (24,); returns the tensions ``(T_1, T_2)``.
+def reduced_rhs_given_tensions(x, u_1, u_2, T_1, T_2, params, out):
+    """Time derivative of the reduced state into ``out`` (24,) for tensions already solved.
 
-    ``x``: (24,) state (:mod:`twinlift.layout`); ``u_j``: thrust force 3-tuples (N, inertial).
+    The simulation loop solves the tensions once per sample (it records them) and passes them
+    here for the first integration stage instead of solving the same system twice.
     """
-    T_1, T_2 = solve_tensions(x, u_1, u_2, params)
     zero = (0.0, 0.0, 0.0)
     v_r_dot, w_r_dot, _, _, _, w_1_dot, w_2_dot = accelerations(x, u_1, u_2, T_1, T_2, params,
                                                                 zero, zero)
@@ -119,6 +119,16 @@ def reduced_rhs(x, u_1, u_2, params, out):
     store(out, W_1, w_1_dot)
     store(out, Q_2, cross(vec(x, W_2), vec(x, Q_2)))
     store(out, W_2, w_2_dot)
+
+
+@njit(cache=True)
+def reduced_rhs(x, u_1, u_2, params, out):
+    """Time derivative of the reduced state into ``out`` (24,); returns the tensions ``(T_1, T_2)``.
+
+    ``x``: (24,) state (:mod:`twinlift.layout`); ``u_j``: thrust force 3-tuples (N, inertial).
+    """
+    T_1, T_2 = solve_tensions(x, u_1, u_2, params)
+    reduced_rhs_given_tensions(x, u_1, u_2, T_1, T_2, params, out)
     return T_1, T_2
 
 

@@ -264,26 +264,54 @@ def _log_floor(ax: Any, arrays: Iterable[np.ndarray]) -> None:
     ax.set_ylim(bottom=bottom, top=peak * 2.0)
 
 
+#: beyond this many events, only the first of each kind and every fatal one get a line
+MAX_EVENT_LINES = 40
+
+
+def _select_events(events: Sequence[Any]) -> tuple[list[Any], int]:
+    """Events to draw and how many were left out (long runs may record hundreds of
+    tension sign changes; a line for each would bury the curves)."""
+    if len(events) <= MAX_EVENT_LINES:
+        return list(events), 0
+    seen: set[str] = set()
+    keep = []
+    for ev in events:
+        kind = str(getattr(ev, "kind", ""))
+        if kind not in seen or bool(getattr(ev, "fatal", False)):
+            seen.add(kind)
+            keep.append(ev)
+    keep = keep[:MAX_EVENT_LINES]
+    return keep, len(events) - len(keep)
+
+
 def _draw_events(ax: Any, events: Sequence[Any], *, label: bool, t_span: float) -> None:
     """Vertical dashed lines at event times; short text labels on request.
 
-    Lines carry ``gid="event"`` so they can be found programmatically. Labels that
-    would collide with the previous one (closer than 4 % of the time span) are
-    skipped; the line is still drawn.
+    Lines carry ``gid="event"`` so they can be found programmatically; fatal events
+    (``ev.fatal`` true, when present) are drawn darker. Labels that would collide with
+    the previous one (closer than 4 % of the time span) are skipped; the line is still
+    drawn. With more than :data:`MAX_EVENT_LINES` events only the first of each kind
+    and the fatal ones are drawn, and a note says how many were left out.
     """
+    shown, left_out = _select_events(events)
     last_labelled = -math.inf
-    for ev in events:
+    for ev in shown:
         et = float(ev.time)
-        line = ax.axvline(et, color=EVENT_COLOR, linestyle=(0, (4, 2.5)), linewidth=0.9,
-                          alpha=0.9, zorder=1.5)
+        fatal = bool(getattr(ev, "fatal", False))
+        line = ax.axvline(et, color="black" if fatal else EVENT_COLOR, linestyle=(0, (4, 2.5)),
+                          linewidth=1.1 if fatal else 0.9, alpha=0.9, zorder=1.5)
         line.set_gid("event")
         line.set_label(f"_event:{ev.kind}")
         if label and (et - last_labelled) >= 0.04 * t_span:
             ax.text(et, 0.97, " " + _short(getattr(ev, "kind", "event")), rotation=90,
                     transform=ax.get_xaxis_transform(), ha="right", va="top", fontsize=6.5,
-                    color=EVENT_COLOR, gid="event_label", clip_on=False, zorder=5,
+                    color="black" if fatal else EVENT_COLOR, gid="event_label", clip_on=False,
+                    zorder=5,
                     bbox={"facecolor": "white", "edgecolor": "none", "alpha": 0.85, "pad": 0.6})
             last_labelled = et
+    if label and left_out:
+        ax.text(0.01, 0.01, f"+{left_out} more events not marked", transform=ax.transAxes,
+                ha="left", va="bottom", fontsize=6.5, color=EVENT_COLOR, gid="event_note")
 
 
 def _unit(key: str) -> str:
