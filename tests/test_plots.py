@@ -396,3 +396,25 @@ def test_viz_module_imports_nothing_from_twinlift():
     src = Path(plots.__file__).read_text()
     assert "import twinlift" not in src and "from twinlift" not in src
     assert "import matplotlib.pyplot" not in src and "from matplotlib import pyplot" not in src
+
+
+def test_many_events_are_thinned():
+    evs = [(0.1 + 0.05 * i, "tension_negative" if i % 2 == 0 else "tension_restored")
+           for i in range(200)]
+    res = make_result(T=12.0, events=evs)
+    res.events.append(SimpleNamespace(time=11.0, kind="diverged", message="", fatal=True))
+    fig = plots._build_figure2(res)
+    lines = event_lines(fig.axes[0])
+    assert 3 <= len(lines) <= plots.MAX_EVENT_LINES
+    assert any(ln.get_xdata()[0] == pytest.approx(11.0) for ln in lines)  # fatal one kept
+    notes = [tx.get_text() for tx in fig.axes[0].texts if tx.get_gid() == "event_note"]
+    assert notes and "more events" in notes[0]
+    plots._close(fig)
+
+
+def test_figure2_t_max_zooms_time_axis(result):
+    fig = plots._build_figure2(result, t_max=4.0)
+    for ax in fig.axes:
+        assert ax.get_xlim() == pytest.approx((0.0, 4.0))
+        assert not event_lines(ax)  # the t = 5 s event is outside the window
+    plots._close(fig)

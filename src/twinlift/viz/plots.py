@@ -198,6 +198,13 @@ def _scenario_name(result: Any) -> str:
     return str(name) if name else "unnamed"
 
 
+def _xlim(t: np.ndarray, t_max: float | None) -> tuple[float, float]:
+    lo, hi = float(np.nanmin(t)), float(np.nanmax(t))
+    if t_max is not None and lo < t_max < hi:
+        hi = float(t_max)
+    return lo, hi
+
+
 def _titled(text: str, result: Any) -> str:
     return f"{text} \u2014 scenario \u201c{_scenario_name(result)}\u201d"
 
@@ -325,20 +332,24 @@ def _norm_tex(key: str) -> str:
 # --------------------------------------------------------------------------- Figure 2
 
 
-def _build_figure2(result: Any, *, log: bool = False, title: str | None = None) -> Figure:
+def _build_figure2(result: Any, *, log: bool = False, title: str | None = None,
+                   t_max: float | None = None) -> Figure:
     """The paper's Figure 2: error norms and thrust magnitudes against time (3x2 grid).
 
     Panels (row-major): rod position/velocity, rod attitude/angular velocity,
     cable 1, cable 2 (blue: position/attitude error, red: velocity error), then
     ``|u_1|`` and ``|u_2|``. ``log=True`` uses log y-axes for the error panels
     (the thrust panels stay linear: they converge to a non-zero steady state).
-    ``title=None`` names the scenario; ``title=""`` omits the suptitle.
+    ``title=None`` names the scenario; ``title=""`` omits the suptitle. ``t_max``
+    limits the time axis (e.g. to the transient); the y-range still follows all data.
     """
     t = _time(result)
     n = t.size
     unorm = _thrust_norms(result)[:n]
     events = _events(result, t)
-    t_span = float(np.nanmax(t) - np.nanmin(t)) if n else 1.0
+    if n and t_max is not None:
+        events = [ev for ev in events if float(ev.time) <= t_max]
+    t_span = (_xlim(t, t_max)[1] - _xlim(t, t_max)[0]) if n else 1.0
 
     with _style():
         fig = _new_figure(figsize=(7.2, 7.6), layout="constrained")
@@ -379,7 +390,7 @@ def _build_figure2(result: Any, *, log: bool = False, title: str | None = None) 
                 ax = axes[r, c]
                 _draw_events(ax, events, label=(r == 0), t_span=t_span)
                 if n:
-                    ax.set_xlim(float(np.nanmin(t)), float(np.nanmax(t)))
+                    ax.set_xlim(*_xlim(t, t_max))
         for ax in axes[2]:
             ax.set_xlabel("time $t$ [s]")
         if title is None:
@@ -390,12 +401,12 @@ def _build_figure2(result: Any, *, log: bool = False, title: str | None = None) 
 
 
 def figure2_errors(result: Any, path_stem: str | Path, *, log: bool = False,
-                   title: str | None = None) -> list[Path]:
+                   title: str | None = None, t_max: float | None = None) -> list[Path]:
     """Write the paper's Figure 2 to ``<path_stem>.png`` and ``<path_stem>.pdf``.
 
     See :func:`_build_figure2` for the layout. Returns ``[png_path, pdf_path]``.
     """
-    return _save(_build_figure2(result, log=log, title=title), path_stem)
+    return _save(_build_figure2(result, log=log, title=title, t_max=t_max), path_stem)
 
 
 # --------------------------------------------------------------------------- Figure 3
@@ -525,8 +536,9 @@ def _build_tension(result: Any, *, title: str | None = None) -> Figure:
     with _style():
         fig = _new_figure(figsize=(7.0, 3.4), layout="constrained")
         ax = fig.add_subplot(1, 1, 1)
-        for j, color in enumerate((GREEN, GOLD)):
-            ax.plot(t, T[:, j], color=color, label=f"$T_{j + 1}$", gid=f"T_{j + 1}")
+        # T_2 dashed: with a symmetric load the two curves coincide and T_1 must stay visible
+        for j, (color, ls) in enumerate(((GREEN, "-"), (GOLD, (0, (5, 2.5))))):
+            ax.plot(t, T[:, j], color=color, linestyle=ls, label=f"$T_{j + 1}$", gid=f"T_{j + 1}")
         ax.axhline(0.0, color="black", linewidth=0.9, zorder=2, gid="zero")
         if n:
             ax.set_xlim(float(np.nanmin(t)), float(np.nanmax(t)))
@@ -555,7 +567,7 @@ def _build_tension(result: Any, *, title: str | None = None) -> Figure:
         hi = hi + 0.12 * span  # room for the annotation / event labels
         ax.axhspan(lo, 0.0, color=RED, alpha=0.07, linewidth=0, zorder=0, gid="slack_band")
         ax.set_ylim(lo, hi)
-        ax.legend(loc="lower right", ncol=2)
+        ax.legend(loc="upper right", ncol=2)
         if title is None:
             title = _titled("Cable tensions", result)
         if title:
