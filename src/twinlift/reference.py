@@ -23,16 +23,21 @@ from twinlift.params import Direction, Frozen, Real, Vec3
 # --------------------------------------------------------------------------------------------
 
 
-def _sine_derivatives(amplitude, omega, phase, t, order):
+def _sine_derivatives(amplitude, omega, phase, t, order, out=None):
     """Derivatives 0..order of ``A sin(ω t + φ)`` (arrays broadcast over the last axis).
 
     The k-th derivative is ``A ω^k sin(ω t + φ + kπ/2)``; the quarter-turn shifts are applied by
-    cycling through (sin, cos, −sin, −cos) so that no rounding is added.
+    cycling through (sin, cos, −sin, −cos) so that no rounding is added. Accumulates into
+    ``out`` (n, order+1, m) when given, else returns a new array.
     """
     arg = omega * t[:, None] + phase
     sin_arg, cos_arg = np.sin(arg), np.cos(arg)
-    cycle = (sin_arg, cos_arg, -sin_arg, -cos_arg)
-    return np.stack([amplitude * omega**k * cycle[k % 4] for k in range(order + 1)], axis=1)
+    if out is None:
+        out = np.zeros((t.size, order + 1, arg.shape[1]))
+    for k in range(order + 1):
+        coefficient = amplitude * omega**k * (1.0 if k % 4 < 2 else -1.0)
+        out[:, k] += coefficient * (sin_arg if k % 2 == 0 else cos_arg)
+    return out
 
 
 class LissajousPosition(Frozen):
@@ -79,7 +84,7 @@ class SinesPosition(Frozen):
         t = np.asarray(t, dtype=float)
         out = np.zeros((t.size, order + 1, 3))
         for a, w, p in zip(self.amplitude, self.angular_frequency, self.phase, strict=True):
-            out += _sine_derivatives(np.array(a), np.array(w), np.array(p), t, order)
+            _sine_derivatives(np.array(a), np.array(w), np.array(p), t, order, out)
         out[:, 0] += np.array(self.offset)
         return out
 
