@@ -79,3 +79,32 @@ INT_EULER = 0  # explicit Euler, control held over the step (the paper's)
 INT_RK4_ZOH = 1  # RK4 on the plant, control held over the step (digital controller)
 INT_RK4 = 2  # RK4 on the closed loop, controller evaluated at every stage
 INTEGRATORS: dict[str, int] = {"euler": INT_EULER, "rk4-zoh": INT_RK4_ZOH, "rk4": INT_RK4}
+
+# =============================================================================================
+# Elastic (maximal-coordinate) model, equations.md §2 — added for twinlift.models.elastic
+# =============================================================================================
+# State, shape (ELASTIC_STATE_SIZE,), in the order of the vectors' elastic_plant inputs::
+#
+#     x_Q1 (m) | v_Q1 (m/s) | x_Q2 | v_Q2 | x_r (m) | v_r (m/s) | q_r (-) | omega_r (rad/s)
+#
+# with |q_r| = 1 and omega_r ⊥ q_r. The physical parameters are the (PARAM_SIZE,) array above;
+# the cable stiffness k (N/m) and damping c (N s/m) are passed to the kernels as two scalars.
+E_X_Q1 = 0
+E_V_Q1 = 3
+E_X_Q2 = 6
+E_V_Q2 = 9
+E_X_R = 12
+E_V_R = 15
+E_Q_R = 18
+E_W_R = 21
+ELASTIC_STATE_SIZE = 24
+ELASTIC_STATE_FIELDS: dict[str, int] = {
+    "x_Q1": E_X_Q1,
+    "v_Q1": E_V_Q1,
+    "x_Q2": E_X_Q2,
+    "v_Q2": E_V_Q2,
+    "x_r": E_X_R,
+    "v_r": E_V_R,
+    "q_r": E_Q_R,
+    "omega_r": E_W_R,
+}
