@@ -11,7 +11,6 @@ import functools
 import warnings
 
 import numpy as np
-import pytest
 from scipy.integrate import solve_ivp
 
 import twinlift as tl
@@ -21,8 +20,6 @@ from twinlift.models.reduced import reduced_rhs
 from twinlift.reference import sample_reference
 
 E3 = np.array([0.0, 0.0, 1.0])
-
-SPHERES = {"q_r": (L.Q_R, L.W_R), "q_1": (L.Q_1, L.W_1), "q_2": (L.Q_2, L.W_2)}
 
 
 def unit(v):
@@ -38,7 +35,7 @@ def random_tangent(rng, q, size):
 
 
 def tilted_down(rng, max_angle):
-    """A unit vector at a random angle in (0, max_angle] from ``−e3`` (a cable direction)."""
+    """A unit vector at a random angle in [0.1, 1]·max_angle from ``−e3`` (a cable direction)."""
     angle = rng.uniform(0.1, 1.0) * max_angle
     azimuth = rng.uniform(0.0, 2.0 * np.pi)
     return np.array([np.sin(angle) * np.cos(azimuth), np.sin(angle) * np.sin(azimuth),
@@ -75,26 +72,39 @@ def random_reference(rng):
         angular_frequency=rng.uniform(0.2, 2.0, size=(2, 3)).tolist(),
         phase=rng.uniform(0.0, 2.0 * np.pi, size=(2, 3)).tolist(),
         offset=rng.normal(size=3).tolist())
+    # the initial direction is at least 70° from the axis and the rotation rate stays above
+    # 0.5 − 0.3·1.2 = 0.14 rad/s, so that |ω̃_r| > 0.13 rad/s at all times
+    axis = unit(rng.normal(size=3))
+    initial = random_tangent(rng, axis, 1.0) + rng.uniform(-0.3, 0.3) * axis
     attitude = tl.RotatingAttitude(
-        axis=rng.normal(size=3).tolist(), initial=rng.normal(size=3).tolist(),
-        angle=float(rng.uniform(0.0, 2.0 * np.pi)), rate=float(rng.uniform(0.3, 1.0)),
-        wobble_amplitude=float(rng.uniform(0.1, 0.5)),
-        wobble_frequency=float(rng.uniform(0.5, 2.0)),
+        axis=axis.tolist(), initial=initial.tolist(),
+        angle=float(rng.uniform(0.0, 2.0 * np.pi)), rate=float(rng.uniform(0.5, 1.0)),
+        wobble_amplitude=float(rng.uniform(0.1, 0.3)),
+        wobble_frequency=float(rng.uniform(0.5, 1.2)),
         wobble_phase=float(rng.uniform(0.0, 2.0 * np.pi)))
     return tl.Reference(position=position, attitude=attitude)
 
 
-def random_state(rng, max_cable_angle=np.deg2rad(30.0), x_near=None):
-    """A reduced state on the manifold: rod tilted at most 45° from horizontal, cables within
-    ``max_cable_angle`` of ``−e3``, random velocities; ``x_r`` near ``x_near`` if given."""
+CABLE_ANGLE = np.deg2rad(30.0)
+
+
+def random_state(rng, max_cable_angle=CABLE_ANGLE, x_near=None, q_near=None):
+    """A reduced state on the manifold with random velocities: cables within
+    ``max_cable_angle`` of ``−e3``; ``x_r`` within ~0.5 m of ``x_near`` and ``q_r`` within 40° of
+    ``q_near`` if given (else at most 45° from horizontal)."""
     x = np.empty(L.STATE_SIZE)
     centre = np.zeros(3) if x_near is None else np.asarray(x_near)
-    x[L.X_R:L.X_R + 3] = centre + rng.normal(scale=0.5, size=3)
+    x[L.X_R:L.X_R + 3] = centre + rng.normal(scale=0.3, size=3)
     x[L.V_R:L.V_R + 3] = rng.normal(scale=0.5, size=3)
-    azimuth = rng.uniform(0.0, 2.0 * np.pi)
-    elevation = rng.uniform(-0.25, 0.25) * np.pi
-    q_r = np.array([np.cos(elevation) * np.cos(azimuth), np.cos(elevation) * np.sin(azimuth),
-                    np.sin(elevation)])
+    if q_near is None:
+        azimuth = rng.uniform(0.0, 2.0 * np.pi)
+        elevation = rng.uniform(-0.25, 0.25) * np.pi
+        q_r = np.array([np.cos(elevation) * np.cos(azimuth),
+                        np.cos(elevation) * np.sin(azimuth), np.sin(elevation)])
+    else:
+        q0 = unit(q_near)
+        angle = rng.uniform(0.0, np.deg2rad(40.0))
+        q_r = np.cos(angle) * q0 + np.sin(angle) * random_tangent(rng, q0, 1.0)
     x[L.Q_R:L.Q_R + 3] = q_r
     x[L.W_R:L.W_R + 3] = random_tangent(rng, q_r, rng.uniform(0.0, 1.0))
     for iq, iw in ((L.Q_1, L.W_1), (L.Q_2, L.W_2)):
@@ -141,7 +151,7 @@ def vector_error(a, b):
     return float(np.linalg.norm(np.asarray(a, dtype=float) - np.asarray(b, dtype=float)))
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def paper_run(preset="paper", **options):
     """A cached :func:`twinlift.simulate` of a preset (options as keyword overrides)."""
     with warnings.catch_warnings():
@@ -149,8 +159,9 @@ def paper_run(preset="paper", **options):
         return tl.simulate(tl.Scenario.preset(preset), **options)
 
 
-@pytest.fixture
-def rng(request):
-    """A generator seeded by the test's ``seed`` parameter (0 when not parametrised)."""
-    seed = request.node.callspec.params.get("seed", 0) if hasattr(request.node, "callspec") else 0
-    return np.random.default_rng(20240607 + 1000 * seed)
+# Numba compiles a kernel on its first call (seconds); hypothesis must not count that against a
+# per-example deadline.
+from hypothesis import settings as _hypothesis_settings  # noqa: E402
+
+_hypothesis_settings.register_profile("twinlift", deadline=None)
+_hypothesis_settings.load_profile("twinlift")
