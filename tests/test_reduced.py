@@ -305,13 +305,14 @@ def test_hover_stays_put_over_a_long_open_loop_run(method):
     ref[:, 0] = x0[L.X_R:L.X_R + 3]
     qd = np.zeros((3, 5, 3))
     qd[:, 0] = x0[L.Q_R:L.Q_R + 3]
+    no_disturbance = np.zeros((3, 4, 3))
     work = np.empty((5, L.STATE_SIZE))
     x, x_next = x0.copy(), np.empty(L.STATE_SIZE)
     deviation = 0.0
     for _ in range(10_000):
         T_1, T_2 = solve_tensions(x, u, u, p)
-        closed_loop_step(method, x, 0, 0.002, ref, qd, p, p, gains, L.FF_EXACT, u, u, T_1, T_2,
-                         work, x_next)
+        closed_loop_step(method, x, 0, 0.002, ref, qd, no_disturbance, p, p, gains, L.FF_EXACT, u,
+                         u, T_1, T_2, work, x_next)
         x[:] = x_next
         deviation = max(deviation, np.abs(x - x0).max())
     assert deviation <= 1e-12

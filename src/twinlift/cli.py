@@ -20,6 +20,7 @@ from twinlift.layout import ERROR_NAMES, FEEDFORWARD_MODES, INTEGRATORS
 EXIT_OK = 0
 EXIT_FAILED_RUN = 1
 EXIT_BAD_INPUT = 2
+EXIT_INTERRUPTED = 130  # the shell's convention for SIGINT
 
 
 class _Parser(argparse.ArgumentParser):
@@ -160,6 +161,10 @@ def cmd_run(args) -> int:
     for event in result.events:
         if not event.fatal and not args.quiet:
             print(f"event: {event.message}")
+    if result.status == "interrupted":
+        print(f"twinlift: interrupted at t = {result.t[-1] if result.t.size else 0.0:.6g} s "
+              f"(partial result saved in {out})", file=sys.stderr)
+        return EXIT_INTERRUPTED
     if not result.ok:
         print(f"twinlift: run stopped: {result.failure_message()} "
               f"(partial result saved in {out})", file=sys.stderr)
@@ -196,7 +201,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print("twinlift: interrupted", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":

@@ -16,6 +16,7 @@ EV_TENSION_RESTORED = 2  # T_j >= 0 again after EV_TENSION_NEGATIVE
 EV_CABLE_FORCE_SINGULAR = 3  # |μ̃_j| below min_cable_force: q̃_j undefined; fatal
 EV_NON_FINITE = 4  # a non-finite state, control or tension; fatal
 EV_DIVERGED = 5  # an error norm beyond divergence_limit; fatal
+EV_TOO_CLOSE = 6  # quadrotors closer than solver.min_separation; fatal
 
 MAX_EVENTS = 1024
 
@@ -26,6 +27,7 @@ EVENT_KINDS: dict[int, tuple[str, bool]] = {
     EV_CABLE_FORCE_SINGULAR: ("cable_force_singular", True),
     EV_NON_FINITE: ("non_finite", True),
     EV_DIVERGED: ("diverged", True),
+    EV_TOO_CLOSE: ("quadrotors_too_close", True),
 }
 
 #: what EV_NON_FINITE's index names
@@ -64,6 +66,9 @@ def _message(code: int, time: float, index: int, value: float) -> str:
     if code == EV_DIVERGED:
         return (f"diverged {at}: |{ERROR_NAMES[index]}| = {value:.6g} exceeds "
                 f"solver.divergence_limit")
+    if code == EV_TOO_CLOSE:
+        return (f"quadrotors too close {at}: separation {value:.4g} m below "
+                f"solver.min_separation")
     return f"event code {code} {at}"
 
 

@@ -3,7 +3,8 @@
 Layout (readable with plain ``h5py``; see ``docs/archive.md``)::
 
     /                attrs: format ("twinlift-run"), format_version, twinlift_version,
-                     numpy_version, numba_version, status, integrator, dt, scenario_toml, created
+                     numpy_version, numba_version, status, partial, integrator, dt,
+                     scenario_toml, created
     /t               (n,)      s
     /state/<name>    (n, 3)    x_r m, v_r m/s, q_r 1, omega_r rad/s, q_1, omega_1, q_2, omega_2
     /inputs          (n, 2, 3) N      thrust forces u_1, u_2 (inertial frame)
@@ -56,6 +57,7 @@ def save_result(result, path: str | Path) -> Path:
         f.attrs["numpy_version"] = np.__version__
         f.attrs["numba_version"] = numba.__version__
         f.attrs["status"] = result.status
+        f.attrs["partial"] = result.status != "completed"
         f.attrs["integrator"] = result.scenario.solver.integrator
         f.attrs["dt"] = result.scenario.solver.dt
         f.attrs["events_dropped"] = result.events_dropped

@@ -27,7 +27,16 @@ from pydantic import Field, ValidationError, model_validator
 from twinlift._toml import dumps_model
 from twinlift.errors import ScenarioError, scenario_error_from
 from twinlift.layout import FEEDFORWARD_MODES, INTEGRATORS, STATE_FIELDS, STATE_SIZE
-from twinlift.params import Direction, Frozen, Gains, PhysicalParams, PositiveReal, Vec3
+from twinlift.disturbances import Disturbance
+from twinlift.params import (
+    Direction,
+    Frozen,
+    Gains,
+    NonNegativeReal,
+    PhysicalParams,
+    PositiveReal,
+    Vec3,
+)
 from twinlift.reference import ConstantAttitude, LissajousPosition, Reference
 
 
@@ -77,6 +86,8 @@ class SolverOptions(Frozen):
     duration: PositiveReal = Field(20.0, description="final time T, s")
     divergence_limit: PositiveReal = Field(
         1e3, description="the run stops when any error norm exceeds this (SI units of the norm)")
+    min_separation: NonNegativeReal = Field(
+        0.0, description="m; the run stops when the quadrotors come closer (0: no check)")
 
     @model_validator(mode="after")
     def _step_fits_horizon(self):
@@ -105,6 +116,7 @@ class Scenario(Frozen):
     reference: Reference
     initial: InitialState
     controller: ControllerOptions = ControllerOptions()
+    disturbance: Disturbance = Disturbance()
     solver: SolverOptions = SolverOptions()
 
     # ---------------------------------------------------------------- construction

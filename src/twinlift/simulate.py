@@ -21,18 +21,34 @@ from twinlift.events import (
     EV_NON_FINITE,
     EV_TENSION_NEGATIVE,
     EV_TENSION_RESTORED,
+    EV_TOO_CLOSE,
     MAX_EVENTS,
     decode_events,
 )
 from twinlift.integrators import closed_loop_step
-from twinlift.layout import ERROR_SIZE, INT_RK4, SPHERE_PAIRS, STATE_SIZE
-from twinlift.models.reduced import solve_tensions
+from twinlift.layout import (
+    ERROR_SIZE,
+    INT_EULER,
+    P_L_C,
+    P_L_R,
+    Q_1,
+    Q_2,
+    Q_R,
+    SPHERE_PAIRS,
+    STATE_SIZE,
+)
+from twinlift.models.reduced import disturbance_terms, solve_tensions_disturbed
 from twinlift.reference import sample_reference
 from twinlift.result import Result
 from twinlift.scenario import Scenario
 
 STATUS_COMPLETED = 0
 STATUS_STOPPED = 1
+
+#: samples per kernel call: small enough for a live progress bar and a prompt Ctrl-C
+CHUNK = 4096
+#: runs expected to take longer than this (s) show a progress bar when progress is "auto"
+PROGRESS_AFTER = 2.0
 
 
 @njit(cache=True)
@@ -54,33 +70,55 @@ def _all_finite(a):
     return True
 
 
+#: slots of the carry array that a chunked run hands from one kernel call to the next
+CARRY_SLACK_1 = 0
+CARRY_SLACK_2 = 1
+CARRY_N_EVENTS = 2
+CARRY_SIZE = 3
+
+
 @njit(cache=True)
-def run_closed_loop(x0, n_steps, dt, xd, qd, ref_stride, p_ctrl, p_plant, gains, ff_mode, method,
-                    min_cable_force, divergence_limit, states, inputs, tensions, errors,
-                    events_code, events_step, events_index, events_value):
-    """Integrate the reduced closed loop from ``x0`` for ``n_steps`` steps of ``dt``.
+def _quad_distance(x, params):
+    """|x_Q2 − x_Q1| (m) for a reduced state, with ``x_Qj = p_j − L_c q_j``."""
+    L_r = params[P_L_R]
+    L_c = params[P_L_C]
+    d = 0.0
+    for c in range(3):
+        diff = 2.0 * L_r * x[Q_R + c] - L_c * (x[Q_2 + c] - x[Q_1 + c])
+        d += diff * diff
+    return np.sqrt(d)
+
+
+@njit(cache=True)
+def run_closed_loop(k_start, k_stop, n_steps, x, carry, dt, xd, qd, dist, ref_stride, p_ctrl,
+                    p_plant, gains, ff_mode, method, min_cable_force, divergence_limit,
+                    min_separation, states, inputs, tensions, errors, events_code, events_step,
+                    events_index, events_value):
+    """Record samples ``k_start .. k_stop−1`` of the reduced closed loop, stepping ``x`` in place.
 
     Sample k (time ``k dt``) records the state, the control ``u_j`` computed from it (applied over
     the step by ``euler``/``rk4-zoh``; the first-stage value for ``rk4``), the tensions of the
-    tension solve with that control, and the eight error norms.
+    tension solve with that control, and the eight error norms; then, unless ``k == n_steps``,
+    the state is advanced to sample k+1. A run is one call with ``(0, n_steps + 1)`` or several
+    consecutive chunks (progress bars, Ctrl-C) — the results are identical.
 
-    Shapes: ``x0`` (24,); ``xd, qd`` (m, 5, 3) with sample k at row ``k * ref_stride``
-    (``ref_stride = 2`` on the half-step grid that ``rk4`` needs); outputs ``states``
+    Shapes: ``x`` (24,) in/out; ``carry`` (3,) in/out (slack flags, event count); ``xd, qd``
+    (m, 5, 3) and ``dist`` (m, 4, 3) with sample k at row ``k * ref_stride``; outputs ``states``
     (n_steps+1, 24), ``inputs`` (n_steps+1, 2, 3), ``tensions`` (n_steps+1, 2), ``errors``
     (n_steps+1, 8); event arrays (MAX_EVENTS,).
 
-    Returns ``(n_samples, n_events, status)``: rows ``[:n_samples]`` are valid and finite.
+    Returns ``(k_next, status)``: samples ``[:k_next]`` are recorded and finite; status is
+    ``STATUS_STOPPED`` after a fatal event.
     """
-    x = x0.copy()
     x_next = np.empty(STATE_SIZE)
     work = np.empty((5, STATE_SIZE))
     err = np.empty(ERROR_SIZE)
-    n_events = 0
-    n_samples = 0
+    n_events = int(carry[CARRY_N_EVENTS])
+    slack_1 = carry[CARRY_SLACK_1] != 0.0
+    slack_2 = carry[CARRY_SLACK_2] != 0.0
     status = STATUS_COMPLETED
-    slack_1 = False
-    slack_2 = False
-    for k in range(n_steps + 1):
+    k_next = k_start
+    for k in range(k_start, k_stop):
         i_ref = k * ref_stride
         terms = control_terms(x, xd[i_ref], qd[i_ref], p_ctrl, gains, ff_mode)
         n_1 = terms.C1.n
@@ -93,7 +131,8 @@ def run_closed_loop(x0, n_steps, dt, xd, qd, ref_stride, p_ctrl, p_plant, gains,
             break
         u_1 = terms.C1.u
         u_2 = terms.C2.u
-        T_1, T_2 = solve_tensions(x, u_1, u_2, p_plant)
+        force_r, torque_r, _, _ = disturbance_terms(x, dist[i_ref])
+        T_1, T_2 = solve_tensions_disturbed(x, u_1, u_2, p_plant, force_r, torque_r)
         error_norms_into(terms, err)
         bad = -1
         if not (np.isfinite(u_1[0]) and np.isfinite(u_1[1]) and np.isfinite(u_1[2])
@@ -116,7 +155,7 @@ def run_closed_loop(x0, n_steps, dt, xd, qd, ref_stride, p_ctrl, p_plant, gains,
         tensions[k, 0] = T_1
         tensions[k, 1] = T_2
         errors[k] = err
-        n_samples = k + 1
+        k_next = k + 1
 
         # taut-cable validity (reduced model): record each onset and end of T_j < 0
         if (T_1 < 0.0) != slack_1:
@@ -139,18 +178,28 @@ def run_closed_loop(x0, n_steps, dt, xd, qd, ref_stride, p_ctrl, p_plant, gains,
                                    n_events, EV_DIVERGED, k, worst, err[worst])
             status = STATUS_STOPPED
             break
+        if min_separation > 0.0:
+            separation = _quad_distance(x, p_plant)
+            if separation < min_separation:
+                n_events = _push_event(events_code, events_step, events_index, events_value,
+                                       n_events, EV_TOO_CLOSE, k, 0, separation)
+                status = STATUS_STOPPED
+                break
         if k == n_steps:
             break
 
-        closed_loop_step(method, x, i_ref, dt, xd, qd, p_ctrl, p_plant, gains, ff_mode, u_1, u_2,
-                         T_1, T_2, work, x_next)
+        closed_loop_step(method, x, i_ref, dt, xd, qd, dist, p_ctrl, p_plant, gains, ff_mode,
+                         u_1, u_2, T_1, T_2, work, x_next)
         if not _all_finite(x_next):
             n_events = _push_event(events_code, events_step, events_index, events_value,
                                    n_events, EV_NON_FINITE, k + 1, 0, np.nan)
             status = STATUS_STOPPED
             break
         x[:] = x_next
-    return n_samples, n_events, status
+    carry[CARRY_SLACK_1] = 1.0 if slack_1 else 0.0
+    carry[CARRY_SLACK_2] = 1.0 if slack_2 else 0.0
+    carry[CARRY_N_EVENTS] = n_events
+    return k_next, status
 
 
 def project_initial_state(x0: np.ndarray, warn: bool = True) -> tuple[np.ndarray, dict[str, float]]:
@@ -192,7 +241,8 @@ OVERRIDES = {
 
 def simulate(scenario: Scenario, *, integrator: str | None = None, dt: float | None = None,
              duration: float | None = None, divergence_limit: float | None = None,
-             feedforward: str | None = None, raise_on_failure: bool = False) -> Result:
+             feedforward: str | None = None, progress: bool | None = None,
+             raise_on_failure: bool = False) -> Result:
     """Simulate the closed loop of a scenario; keyword options override the scenario's own.
 
     Parameters
@@ -204,13 +254,17 @@ def simulate(scenario: Scenario, *, integrator: str | None = None, dt: float | N
     divergence_limit : float, optional
         The run stops when any error norm exceeds it.
     feedforward : {"exact", "no-cable-acceleration", "none"}, optional
+    progress : bool, optional
+        Show a tqdm progress bar; by default only for runs expected to last over ~2 s.
     raise_on_failure : bool
         Raise ``RuntimeError`` (with the event message) instead of returning a stopped Result.
 
     Returns
     -------
     Result
-        Time series, events and status; ``status == "stopped"`` if a fatal event ended the run.
+        Time series, events and status: ``"completed"``; ``"stopped"`` when a fatal event ended
+        the run (the samples before it are kept); ``"interrupted"`` after Ctrl-C (the samples
+        computed so far are kept).
     """
     if not isinstance(scenario, Scenario):
         raise ScenarioError(f"scenario: expected a twinlift.Scenario, got {type(scenario).__name__}")
@@ -219,18 +273,17 @@ def simulate(scenario: Scenario, *, integrator: str | None = None, dt: float | N
     changes = {OVERRIDES[k]: v for k, v in given.items() if v is not None}
     sc = scenario.replace(changes) if changes else scenario
 
-    x0, _ = project_initial_state(sc.initial.to_array())
+    x, _ = project_initial_state(sc.initial.to_array())
     solver = sc.solver
     n_steps = solver.n_steps
     t = np.arange(n_steps + 1) * solver.dt
-    if solver.integrator_code == INT_RK4:
-        ref_stride = 2
-        t_ref = np.arange(2 * n_steps + 1) * (0.5 * solver.dt)
-    else:
-        ref_stride = 1
-        t_ref = t
+    # RK4 stages need the reference and the disturbances at t + h/2 too
+    ref_stride = 1 if solver.integrator_code == INT_EULER else 2
+    t_ref = np.arange(ref_stride * n_steps + 1) * (solver.dt / ref_stride)
     xd, qd = sample_reference(sc.reference, t_ref)
+    dist = sc.disturbance.sample(t_ref)
     params = sc.params.to_array()
+    gains = sc.gains.to_array()
 
     states = np.empty((n_steps + 1, STATE_SIZE))
     inputs = np.empty((n_steps + 1, 2, 3))
@@ -240,12 +293,20 @@ def simulate(scenario: Scenario, *, integrator: str | None = None, dt: float | N
     ev_step = np.zeros(MAX_EVENTS, dtype=np.int64)
     ev_index = np.zeros(MAX_EVENTS, dtype=np.int64)
     ev_value = np.zeros(MAX_EVENTS)
-    n_samples, n_events, status = run_closed_loop(
-        x0, n_steps, solver.dt, xd, qd, ref_stride, params, params, sc.gains.to_array(),
-        sc.controller.feedforward_code, solver.integrator_code, sc.controller.min_cable_force,
-        solver.divergence_limit, states, inputs, tensions, errors, ev_code, ev_step, ev_index,
-        ev_value)
+    carry = np.zeros(CARRY_SIZE)
+
+    def run_chunk(k_start, k_stop):
+        return run_closed_loop(
+            k_start, k_stop, n_steps, x, carry, solver.dt, xd, qd, dist, ref_stride, params,
+            params, gains, sc.controller.feedforward_code, solver.integrator_code,
+            sc.controller.min_cable_force, solver.divergence_limit, solver.min_separation,
+            states, inputs, tensions, errors, ev_code, ev_step, ev_index, ev_value)
+
+    n_samples, status_code = _run_in_chunks(run_chunk, n_steps + 1, progress, sc.name)
+    n_events = int(carry[CARRY_N_EVENTS])
     events = decode_events(ev_code, ev_step, ev_index, ev_value, n_events, solver.dt)
+    status = {STATUS_COMPLETED: "completed", STATUS_STOPPED: "stopped",
+              STATUS_INTERRUPTED: "interrupted"}[status_code]
     result = Result(
         scenario=sc,
         t=t[:n_samples],
@@ -256,9 +317,49 @@ def simulate(scenario: Scenario, *, integrator: str | None = None, dt: float | N
         reference_array=np.stack([xd[: n_samples * ref_stride: ref_stride, 0],
                                   qd[: n_samples * ref_stride: ref_stride, 0]], axis=1),
         events=events,
-        status="completed" if status == STATUS_COMPLETED else "stopped",
+        status=status,
         events_dropped=max(0, n_events - MAX_EVENTS),
     )
     if raise_on_failure and not result.ok:
-        raise RuntimeError(result.failure_message())
+        raise RuntimeError(result.failure_message() or f"run {status}")
     return result
+
+
+STATUS_INTERRUPTED = 2
+
+
+def _run_in_chunks(run_chunk, n_samples_total: int, progress: bool | None, label: str):
+    """Call ``run_chunk(k0, k1)`` over consecutive chunks; a progress bar; Ctrl-C keeps the rest.
+
+    Returns ``(n_samples, status)``. Ctrl-C arrives between chunks (a compiled chunk cannot be
+    interrupted), i.e. within milliseconds; the samples recorded so far are kept.
+    """
+    import time
+
+    k = 0
+    status = STATUS_COMPLETED
+    bar = None
+    started = time.perf_counter()
+    try:
+        while k < n_samples_total:
+            k_stop = min(n_samples_total, k + CHUNK)
+            k_next, status = run_chunk(k, k_stop)
+            k = k_next
+            if status != STATUS_COMPLETED or k < k_stop:
+                break
+            if bar is None and progress is not False and k < n_samples_total:
+                elapsed = time.perf_counter() - started
+                expected = elapsed * n_samples_total / max(k, 1)
+                if progress or expected > PROGRESS_AFTER:
+                    from tqdm.auto import tqdm
+
+                    bar = tqdm(total=n_samples_total, initial=k, desc=label, unit="step",
+                               leave=False)
+            elif bar is not None:
+                bar.update(k - bar.n)
+    except KeyboardInterrupt:
+        status = STATUS_INTERRUPTED
+    finally:
+        if bar is not None:
+            bar.close()
+    return k, status

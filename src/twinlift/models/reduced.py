@@ -30,15 +30,28 @@ from twinlift.layout import (
     X_R,
 )
 
+_ZERO3 = (0.0, 0.0, 0.0)
+_NO_DISTURBANCE = np.zeros((4, 3))  # a frozen constant inside the kernels
+
 
 @njit(cache=True)
 def tension_system(x, u_1, u_2, params):
-    """The tension system ``A T = b`` of §3.
+    """The tension system ``A T = b`` of §3 (no disturbance).
 
     ``A_jk = δ_jk/m_Q + (q_j·q_k)/m_r + (L_r²/J_r) c_jᵀ Π_r c_k`` with ``c_j = s_j q_j``;
     ``b_j = L_c|q̇_j|² + s_j L_r q_j·(ω_r × q̇_r) − (q_j·u_j)/m_Q``.
 
     Returns ``(A11, A12, A22, b1, b2)`` (1/kg and m/s²).
+    """
+    return tension_system_disturbed(x, u_1, u_2, params, _ZERO3, _ZERO3)
+
+
+@njit(cache=True)
+def tension_system_disturbed(x, u_1, u_2, params, force_r, torque_r):
+    """``A T = b`` with a rod force ``Δx_r`` and a tangent rod torque ``Δq_r`` (§6), N.
+
+    The disturbance accelerates the rod endpoints by ``Δx_r/m_r + s_j (L_r/j_r) Δq_r × q_r``,
+    which adds ``q_j·`` of that to ``b_j`` (from ``T_j = m_Q q_j·a_j + m_Q L_c|ω_j|² − q_j·u_j``).
     """
     m_Q = params[P_M_Q]
     m_r = params[P_M_R]
@@ -61,13 +74,23 @@ def tension_system(x, u_1, u_2, params):
     q_2_dot = cross(vec(x, W_2), q_2)
     b1 = L_c * dot(q_1_dot, q_1_dot) - L_r * dot(q_1, w_x_qdot) - dot(q_1, u_1) / m_Q
     b2 = L_c * dot(q_2_dot, q_2_dot) + L_r * dot(q_2, w_x_qdot) - dot(q_2, u_2) / m_Q
+    push = scale(1.0 / m_r, force_r)
+    turn = scale(L_r * L_r / J_r, cross(torque_r, q_r))  # (L_r/j_r) Δq_r × q_r
+    b1 += dot(q_1, sub(push, turn))
+    b2 += dot(q_2, add(push, turn))
     return A11, A12, A22, b1, b2
 
 
 @njit(cache=True)
 def solve_tensions(x, u_1, u_2, params):
     """Cable tensions ``(T_1, T_2) = A⁻¹ b`` (N), by Cramer's rule on the SPD 2×2 system."""
-    A11, A12, A22, b1, b2 = tension_system(x, u_1, u_2, params)
+    return solve_tensions_disturbed(x, u_1, u_2, params, _ZERO3, _ZERO3)
+
+
+@njit(cache=True)
+def solve_tensions_disturbed(x, u_1, u_2, params, force_r, torque_r):
+    """Tensions (N) with the rod disturbances ``Δx_r``, ``Δq_r`` of §6 (tangent ``Δq_r``)."""
+    A11, A12, A22, b1, b2 = tension_system_disturbed(x, u_1, u_2, params, force_r, torque_r)
     det = A11 * A22 - A12 * A12
     return (A22 * b1 - A12 * b2) / det, (A11 * b2 - A12 * b1) / det
 
@@ -102,23 +125,44 @@ def accelerations(x, u_1, u_2, T_1, T_2, params, force_r, torque_r):
 
 
 @njit(cache=True)
-def reduced_rhs_given_tensions(x, u_1, u_2, T_1, T_2, params, out):
+def disturbance_terms(x, dist):
+    """The §6 disturbances of one sample ``dist`` (4, 3), made tangent at the state ``x``.
+
+    Returns ``(Δx_r, Δq_r ⊥ q_r, Δq_1 ⊥ q_1, Δq_2 ⊥ q_2)`` as 3-tuples (N).
+    """
+    return (vec(dist[0], 0), tangent(vec(x, Q_R), vec(dist[1], 0)),
+            tangent(vec(x, Q_1), vec(dist[2], 0)), tangent(vec(x, Q_2), vec(dist[3], 0)))
+
+
+@njit(cache=True)
+def reduced_rhs_given_tensions(x, u_1, u_2, T_1, T_2, params, dist, out):
     """Time derivative of the reduced state into ``out`` (24,) for tensions already solved.
 
-    The simulation loop solves the tensions once per sample (it records them) and passes them
-    here for the first integration stage instead of solving the same system twice.
+    ``dist`` (4, 3) holds the §6 disturbances of this instant (zeros for none); the simulation
+    loop solves the tensions once per sample (it records them) and passes them here for the
+    first integration stage instead of solving the same system twice.
     """
-    zero = (0.0, 0.0, 0.0)
+    force_r, torque_r, d_1, d_2 = disturbance_terms(x, dist)
     v_r_dot, w_r_dot, _, _, _, w_1_dot, w_2_dot = accelerations(x, u_1, u_2, T_1, T_2, params,
-                                                                zero, zero)
+                                                                force_r, torque_r)
+    cable = 1.0 / (params[P_M_Q] * params[P_L_C])  # m_Q L_c ω̇_j = ... + Δq_j
     store(out, X_R, vec(x, V_R))
     store(out, V_R, v_r_dot)
     store(out, Q_R, cross(vec(x, W_R), vec(x, Q_R)))
     store(out, W_R, w_r_dot)
     store(out, Q_1, cross(vec(x, W_1), vec(x, Q_1)))
-    store(out, W_1, w_1_dot)
+    store(out, W_1, axpy(cable, d_1, w_1_dot))
     store(out, Q_2, cross(vec(x, W_2), vec(x, Q_2)))
-    store(out, W_2, w_2_dot)
+    store(out, W_2, axpy(cable, d_2, w_2_dot))
+
+
+@njit(cache=True)
+def reduced_rhs_disturbed(x, u_1, u_2, params, dist, out):
+    """Time derivative (24,) into ``out`` with the disturbances ``dist`` (4, 3); returns tensions."""
+    force_r, torque_r, _, _ = disturbance_terms(x, dist)
+    T_1, T_2 = solve_tensions_disturbed(x, u_1, u_2, params, force_r, torque_r)
+    reduced_rhs_given_tensions(x, u_1, u_2, T_1, T_2, params, dist, out)
+    return T_1, T_2
 
 
 @njit(cache=True)
@@ -127,9 +171,7 @@ def reduced_rhs(x, u_1, u_2, params, out):
 
     ``x``: (24,) state (:mod:`twinlift.layout`); ``u_j``: thrust force 3-tuples (N, inertial).
     """
-    T_1, T_2 = solve_tensions(x, u_1, u_2, params)
-    reduced_rhs_given_tensions(x, u_1, u_2, T_1, T_2, params, out)
-    return T_1, T_2
+    return reduced_rhs_disturbed(x, u_1, u_2, params, _NO_DISTURBANCE, out)
 
 
 def quadrotor_positions(states: np.ndarray, params: np.ndarray) -> np.ndarray:
