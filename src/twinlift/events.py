@@ -17,6 +17,10 @@ EV_CABLE_FORCE_SINGULAR = 3  # |μ̃_j| below min_cable_force: q̃_j undefined; 
 EV_NON_FINITE = 4  # a non-finite state, control or tension; fatal
 EV_DIVERGED = 5  # an error norm beyond divergence_limit; fatal
 EV_TOO_CLOSE = 6  # quadrotors closer than solver.min_separation; fatal
+EV_THRUST_SINGULAR = 7  # attitude layer: |u_j| below min_thrust, thrust axis undefined; fatal
+EV_HEADING_SINGULAR = 8  # attitude layer: heading b1d parallel to the thrust axis; fatal
+EV_CABLE_SLACK = 9  # tension-only elastic cable went slack (T = 0); run goes on
+EV_CABLE_TAUT = 10  # it pulls again
 
 MAX_EVENTS = 1024
 
@@ -28,10 +32,22 @@ EVENT_KINDS: dict[int, tuple[str, bool]] = {
     EV_NON_FINITE: ("non_finite", True),
     EV_DIVERGED: ("diverged", True),
     EV_TOO_CLOSE: ("quadrotors_too_close", True),
+    EV_THRUST_SINGULAR: ("thrust_singular", True),
+    EV_HEADING_SINGULAR: ("heading_singular", True),
+    EV_CABLE_SLACK: ("cable_slack", False),
+    EV_CABLE_TAUT: ("cable_taut", False),
 }
 
 #: what EV_NON_FINITE's index names
 NON_FINITE_QUANTITIES = ("state", "control u_j", "tension T_j", "error norm")
+
+
+def new_event_arrays():
+    """Empty kernel event buffers ``(codes, steps, indices, values)``, each (MAX_EVENTS,)."""
+    import numpy as np
+
+    return (np.zeros(MAX_EVENTS, dtype=np.int64), np.zeros(MAX_EVENTS, dtype=np.int64),
+            np.zeros(MAX_EVENTS, dtype=np.int64), np.zeros(MAX_EVENTS))
 
 
 @dataclass(frozen=True)
@@ -69,6 +85,16 @@ def _message(code: int, time: float, index: int, value: float) -> str:
     if code == EV_TOO_CLOSE:
         return (f"quadrotors too close {at}: separation {value:.4g} m below "
                 f"solver.min_separation")
+    if code == EV_CABLE_SLACK:
+        return f"cable {index} went slack {at}"
+    if code == EV_CABLE_TAUT:
+        return f"cable {index} is taut again {at} (T_{index} = {value:.6g} N)"
+    if code == EV_THRUST_SINGULAR:
+        return (f"thrust |u_{index}| = {value:.3g} N below attitude.min_thrust {at}: "
+                f"the thrust axis of quadrotor {index} is undefined")
+    if code == EV_HEADING_SINGULAR:
+        return (f"heading b1d parallel to the thrust axis of quadrotor {index} {at} "
+                f"(|b3 x b1d| = {value:.3g}): the desired attitude is undefined")
     return f"event code {code} {at}"
 
 

@@ -108,3 +108,29 @@ ELASTIC_STATE_FIELDS: dict[str, int] = {
     "q_r": E_Q_R,
     "omega_r": E_W_R,
 }
+
+# =============================================================================================
+# Full closed-loop state (models with the attitude layer or elastic cables), shape (FULL_SIZE,)
+# =============================================================================================
+# plant state (24: the reduced layout above, or the elastic layout) | R_1 (9, row-major) |
+# Omega_1 (3, body, rad/s) | R_2 (9) | Omega_2 (3). Without the attitude layer the last 24
+# slots are unused.
+F_PLANT = 0
+F_R_1 = 24
+F_OMEGA_1 = 33
+F_R_2 = 36
+F_OMEGA_2 = 45
+FULL_SIZE = 48
+
+MODEL_REDUCED = 0
+MODEL_ELASTIC = 1
+MODELS: dict[str, int] = {"reduced": MODEL_REDUCED, "elastic": MODEL_ELASTIC}
+
+# attitude-layer options, shape (ATT_SIZE,)
+A_K_R = 0  # N m
+A_K_OMEGA = 1  # N m s
+A_EPS_R = 2  # attitude time scale, -
+A_B1D = 3  # heading b1d (3 slots)
+A_MIN_THRUST = 6  # N; |u_j| below this: thrust axis undefined (fatal event)
+A_RATES_BACKWARD = 7  # 1.0: Ω_d, Ω̇_d by backward differences; 0.0: zero
+ATT_SIZE = 8

@@ -46,7 +46,19 @@ class Result:
     reference_array : (n, 2, 3)
         Desired rod centre ``x_d`` (m) and direction ``q̃_r`` at each sample.
     events : tuple of Event
-    status : {"completed", "stopped"}
+    status : {"completed", "stopped", "interrupted"}
+    plant_state : (n, 24), optional
+        Elastic model: the plant's own state (layout ``E_*`` of :mod:`twinlift.layout`);
+        ``state`` then holds the measured reduced state (cable directions from positions).
+    applied_forces : (n, 2, 3) N, optional
+        Attitude layer: the forces ``f_j R_j e3`` actually applied (``inputs`` are commanded).
+    cables : (n, 2, 2), optional
+        Elastic model: cable lengths ``l_j`` (m) and rates ``l̇_j`` (m/s).
+    attitudes : (n, 2, 3, 3), optional
+        Attitude layer: ``R_j`` (body to inertial).
+    body_rates : (n, 2, 3) rad/s, optional
+    attitude_errors : (n, 2, 2), optional
+        ``|e_Rj|`` (-) and ``|e_Ωj|`` (rad/s).
     """
 
     scenario: Scenario
@@ -59,11 +71,26 @@ class Result:
     events: tuple[Event, ...] = ()
     status: str = "completed"
     events_dropped: int = 0
+    plant_state: np.ndarray | None = None
+    applied_forces: np.ndarray | None = None
+    cables: np.ndarray | None = None
+    attitudes: np.ndarray | None = None
+    body_rates: np.ndarray | None = None
+    attitude_errors: np.ndarray | None = None
     _cache: dict = field(default_factory=dict, repr=False)
 
+    #: series present for every run, and those only some models record
+    SERIES = ("t", "state", "inputs", "tensions", "error_array", "reference_array")
+    OPTIONAL_SERIES = ("plant_state", "applied_forces", "cables", "attitudes", "body_rates",
+                       "attitude_errors")
+
     def __post_init__(self):
-        for name in ("t", "state", "inputs", "tensions", "error_array", "reference_array"):
+        for name in self.SERIES:
             object.__setattr__(self, name, _frozen(np.asarray(getattr(self, name), dtype=float)))
+        for name in self.OPTIONAL_SERIES:
+            if getattr(self, name) is not None:
+                object.__setattr__(self, name,
+                                   _frozen(np.asarray(getattr(self, name), dtype=float)))
 
     # ------------------------------------------------------------------ named views
     @property
@@ -85,8 +112,14 @@ class Result:
     def quad_positions(self) -> np.ndarray:
         """Quadrotor positions ``x_Qj = p_j − L_c q_j``: (n, 2, 3) m."""
         if "quad" not in self._cache:
-            self._cache["quad"] = _frozen(quadrotor_positions(self.state,
-                                                              self.scenario.params.to_array()))
+            if self.plant_state is not None:
+                from twinlift.layout import E_X_Q1, E_X_Q2
+
+                quad = np.stack([self.plant_state[:, E_X_Q1:E_X_Q1 + 3],
+                                 self.plant_state[:, E_X_Q2:E_X_Q2 + 3]], axis=1)
+            else:
+                quad = quadrotor_positions(self.state, self.scenario.params.to_array())
+            self._cache["quad"] = _frozen(quad)
         return self._cache["quad"]
 
     @property
@@ -123,6 +156,8 @@ class Result:
         empty = self.t.size == 0
         return {
             "scenario": self.scenario.name,
+            "model": self.scenario.model,
+            "attitude_layer": self.scenario.attitude.enabled,
             "status": self.status,
             "integrator": self.scenario.solver.integrator,
             "dt": self.scenario.solver.dt,

@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
-from pydantic import Field, ValidationError, model_validator
+from pydantic import Field, StrictBool, ValidationError, model_validator
 
 from twinlift._toml import dumps_model
 from twinlift.errors import ScenarioError, scenario_error_from
@@ -105,16 +105,84 @@ class SolverOptions(Frozen):
         return INTEGRATORS[self.integrator]
 
 
+class CableOptions(Frozen):
+    """Elastic cables (``equations.md`` §2, §2.2): ``T = k (l − L_c) + c l̇``.
+
+    Either the singular-perturbation form ``k = kbar/eps²``, ``c = cbar/eps`` (``cbar`` defaults
+    to ``2√(kbar m_Q)``), or ``stiffness`` (and ``damping``, default 0) directly, which then
+    override ``kbar/cbar/eps``. Used when ``model = "elastic"``.
+    """
+
+    stiffness: PositiveReal | None = Field(None, description="k, N/m (overrides kbar/eps)")
+    damping: NonNegativeReal | None = Field(None, description="c, N s/m (with stiffness)")
+    kbar: PositiveReal = Field(4.0, description="k = kbar/eps^2")
+    cbar: NonNegativeReal | None = Field(None, description="c = cbar/eps; default 2 sqrt(kbar m_Q)")
+    eps: PositiveReal = Field(0.03, description="singular-perturbation parameter epsilon, -")
+    tension_only: StrictBool = Field(False, description="unilateral cables: T = max(0, ...)")
+    start: Literal["static", "unstretched"] = Field(
+        "static", description="initial cable length: static stretch L_c + T/k, or L_c")
+
+    @model_validator(mode="after")
+    def _one_form(self):
+        if self.damping is not None and self.stiffness is None:
+            raise ValueError("damping needs stiffness (or use kbar/cbar/eps)")
+        return self
+
+    def stiffness_and_damping(self, m_Q: float) -> tuple[float, float]:
+        """``(k, c)`` in N/m and N s/m."""
+        if self.stiffness is not None:
+            return self.stiffness, self.damping or 0.0
+        cbar = self.cbar if self.cbar is not None else 2.0 * math.sqrt(self.kbar * m_Q)
+        return self.kbar / self.eps**2, cbar / self.eps
+
+
+class AttitudeOptions(Frozen):
+    """The quadrotor attitude layer of ``equations.md`` §5 (off by default)."""
+
+    enabled: StrictBool = Field(False, description="simulate R_j, Omega_j and apply f_j R_j e3")
+    k_R: PositiveReal = Field(8.81, description="attitude gain")
+    k_Omega: PositiveReal = Field(2.54, description="angular-rate gain")
+    eps_R: PositiveReal = Field(0.5, description="attitude time scale (not the cable eps)")
+    b1d: Direction = Field((1.0, 0.0, 0.0), description="desired heading (normalised)")
+    desired_rates: Literal["backward", "zero"] = Field(
+        "backward", description="Omega_d, dOmega_d: causal backward differences of R_d, or 0")
+    min_thrust: PositiveReal = Field(1e-6, description="N; |u_j| below this stops the run")
+
+    def to_array(self) -> np.ndarray:
+        from twinlift.layout import (
+            A_B1D,
+            A_EPS_R,
+            A_K_OMEGA,
+            A_K_R,
+            A_MIN_THRUST,
+            A_RATES_BACKWARD,
+            ATT_SIZE,
+        )
+
+        out = np.zeros(ATT_SIZE)
+        out[A_K_R] = self.k_R
+        out[A_K_OMEGA] = self.k_Omega
+        out[A_EPS_R] = self.eps_R
+        b1d = np.array(self.b1d)
+        out[A_B1D:A_B1D + 3] = b1d / np.linalg.norm(b1d)
+        out[A_MIN_THRUST] = self.min_thrust
+        out[A_RATES_BACKWARD] = 1.0 if self.desired_rates == "backward" else 0.0
+        return out
+
+
 class Scenario(Frozen):
     """Everything that defines one closed-loop simulation. Immutable; use :meth:`replace`."""
 
     name: str = "custom"
     description: str = ""
-    model: Literal["reduced"] = Field("reduced", description="plant model (equations.md §3)")
+    model: Literal["reduced", "elastic"] = Field(
+        "reduced", description="plant: reduced (taut cables, §3) or elastic (§2)")
     params: PhysicalParams
     gains: Gains
     reference: Reference
     initial: InitialState
+    cable: CableOptions = CableOptions()
+    attitude: AttitudeOptions = AttitudeOptions()
     controller: ControllerOptions = ControllerOptions()
     disturbance: Disturbance = Disturbance()
     solver: SolverOptions = SolverOptions()
@@ -244,5 +312,16 @@ def paper_physical() -> Scenario:
                   "J_r = m_r L_r^2 / 3 (errata E1-E3).")
 
 
+def paper_full() -> Scenario:
+    """The whole system: elastic cables and the attitude layer (``equations.md`` §8 choices)."""
+    base = _paper(PAPER_M_R * PAPER_L_R**2 / 3.0, "paper-full",
+                  "The paper's trajectory and initial data on the full system: elastic cables "
+                  "(kbar = 4, cbar = 2 sqrt(kbar m_Q), eps = 0.03, static initial stretch) and the "
+                  "attitude layer (k_R = 8.81, k_Omega = 2.54, eps_R = 0.5, b1d = e1), RK4 with "
+                  "h = 0.001 s.")
+    return base.replace({"model": "elastic", "attitude.enabled": True,
+                         "solver.integrator": "rk4", "solver.dt": 0.001})
+
+
 #: preset name -> factory
-PRESETS = {"paper": paper, "paper-physical": paper_physical}
+PRESETS = {"paper": paper, "paper-physical": paper_physical, "paper-full": paper_full}

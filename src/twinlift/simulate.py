@@ -9,6 +9,7 @@ sample, everything before it is kept, and ``Result.status`` says ``"stopped"``.
 from __future__ import annotations
 
 import warnings
+from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
@@ -24,6 +25,7 @@ from twinlift.events import (
     EV_TOO_CLOSE,
     MAX_EVENTS,
     decode_events,
+    new_event_arrays,
 )
 from twinlift.integrators import closed_loop_step
 from twinlift.layout import (
@@ -44,6 +46,9 @@ from twinlift.scenario import Scenario
 
 STATUS_COMPLETED = 0
 STATUS_STOPPED = 1
+STATUS_INTERRUPTED = 2
+STATUS_NAMES = {STATUS_COMPLETED: "completed", STATUS_STOPPED: "stopped",
+                STATUS_INTERRUPTED: "interrupted"}
 
 #: samples per kernel call: small enough for a live progress bar and a prompt Ctrl-C
 CHUNK = 4096
@@ -202,7 +207,8 @@ def run_closed_loop(k_start, k_stop, n_steps, x, carry, dt, xd, qd, dist, ref_st
     return k_next, status
 
 
-def project_initial_state(x0: np.ndarray, warn: bool = True) -> tuple[np.ndarray, dict[str, float]]:
+def project_initial_state(x0: np.ndarray, warn: bool = True,
+                          stacklevel: int = 3) -> tuple[np.ndarray, dict[str, float]]:
     """Normalise the unit vectors of a (24,) state and project each ω onto its tangent plane.
 
     Returns the projected copy and the deviations that were removed: ``|q| − 1`` and ``ω·q̂``
@@ -225,7 +231,7 @@ def project_initial_state(x0: np.ndarray, warn: bool = True) -> tuple[np.ndarray
     if warn and off:
         detail = ", ".join(f"{k} = {v:+.3g}" for k, v in off.items())
         warnings.warn(f"initial state was off the manifold and has been projected: {detail}",
-                      InitialStateProjectedWarning, stacklevel=3)
+                      InitialStateProjectedWarning, stacklevel=stacklevel)
     return x, removed
 
 
@@ -273,7 +279,42 @@ def simulate(scenario: Scenario, *, integrator: str | None = None, dt: float | N
     changes = {OVERRIDES[k]: v for k, v in given.items() if v is not None}
     sc = scenario.replace(changes) if changes else scenario
 
-    x, _ = project_initial_state(sc.initial.to_array())
+    if sc.model != "reduced" or sc.attitude.enabled:
+        from twinlift.full_loop import simulate_full
+
+        result = simulate_full(sc, _prepare(sc), progress)
+    else:
+        result = _simulate_reduced(sc, _prepare(sc), progress)
+    if raise_on_failure and not result.ok:
+        raise RuntimeError(result.failure_message() or f"run {result.status}")
+    return result
+
+
+@dataclass(frozen=True)
+class Prepared:
+    """Kernel inputs shared by every model: projected initial state, grids, sampled signals."""
+
+    x0: np.ndarray  # (24,) projected reduced initial state
+    t: np.ndarray  # (n_steps+1,) s
+    ref_stride: int  # 1 (Euler) or 2 (RK4 stages need t + h/2)
+    xd: np.ndarray  # (m, 5, 3)
+    qd: np.ndarray  # (m, 5, 3)
+    dist: np.ndarray  # (m, 4, 3)
+    params: np.ndarray  # (6,)
+    gains: np.ndarray  # (8,)
+
+    @property
+    def n_steps(self) -> int:
+        return self.t.size - 1
+
+    def reference_at_samples(self, n_samples: int) -> np.ndarray:
+        """(n_samples, 2, 3): x_d and q̃_r at the recorded samples."""
+        rows = slice(0, n_samples * self.ref_stride, self.ref_stride)
+        return np.stack([self.xd[rows, 0], self.qd[rows, 0]], axis=1)
+
+
+def _prepare(sc: Scenario) -> Prepared:
+    x0, _ = project_initial_state(sc.initial.to_array(), stacklevel=4)
     solver = sc.solver
     n_steps = solver.n_steps
     t = np.arange(n_steps + 1) * solver.dt
@@ -281,18 +322,22 @@ def simulate(scenario: Scenario, *, integrator: str | None = None, dt: float | N
     ref_stride = 1 if solver.integrator_code == INT_EULER else 2
     t_ref = np.arange(ref_stride * n_steps + 1) * (solver.dt / ref_stride)
     xd, qd = sample_reference(sc.reference, t_ref)
-    dist = sc.disturbance.sample(t_ref)
-    params = sc.params.to_array()
-    gains = sc.gains.to_array()
+    return Prepared(x0, t, ref_stride, xd, qd, sc.disturbance.sample(t_ref),
+                    sc.params.to_array(), sc.gains.to_array())
 
+
+def _simulate_reduced(sc: Scenario, prep: Prepared, progress: bool | None) -> Result:
+    """The paper's configuration: reduced plant, thrust forces applied as commanded."""
+    solver = sc.solver
+    n_steps = prep.n_steps
+    x = prep.x0.copy()
+    t, ref_stride, xd, qd, dist = prep.t, prep.ref_stride, prep.xd, prep.qd, prep.dist
+    params, gains = prep.params, prep.gains
     states = np.empty((n_steps + 1, STATE_SIZE))
     inputs = np.empty((n_steps + 1, 2, 3))
     tensions = np.empty((n_steps + 1, 2))
     errors = np.empty((n_steps + 1, ERROR_SIZE))
-    ev_code = np.zeros(MAX_EVENTS, dtype=np.int64)
-    ev_step = np.zeros(MAX_EVENTS, dtype=np.int64)
-    ev_index = np.zeros(MAX_EVENTS, dtype=np.int64)
-    ev_value = np.zeros(MAX_EVENTS)
+    ev_code, ev_step, ev_index, ev_value = new_event_arrays()
     carry = np.zeros(CARRY_SIZE)
 
     def run_chunk(k_start, k_stop):
@@ -304,28 +349,18 @@ def simulate(scenario: Scenario, *, integrator: str | None = None, dt: float | N
 
     n_samples, status_code = _run_in_chunks(run_chunk, n_steps + 1, progress, sc.name)
     n_events = int(carry[CARRY_N_EVENTS])
-    events = decode_events(ev_code, ev_step, ev_index, ev_value, n_events, solver.dt)
-    status = {STATUS_COMPLETED: "completed", STATUS_STOPPED: "stopped",
-              STATUS_INTERRUPTED: "interrupted"}[status_code]
-    result = Result(
+    return Result(
         scenario=sc,
         t=t[:n_samples],
         state=states[:n_samples],
         inputs=inputs[:n_samples],
         tensions=tensions[:n_samples],
         error_array=errors[:n_samples],
-        reference_array=np.stack([xd[: n_samples * ref_stride: ref_stride, 0],
-                                  qd[: n_samples * ref_stride: ref_stride, 0]], axis=1),
-        events=events,
-        status=status,
+        reference_array=prep.reference_at_samples(n_samples),
+        events=decode_events(ev_code, ev_step, ev_index, ev_value, n_events, solver.dt),
+        status=STATUS_NAMES[status_code],
         events_dropped=max(0, n_events - MAX_EVENTS),
     )
-    if raise_on_failure and not result.ok:
-        raise RuntimeError(result.failure_message() or f"run {status}")
-    return result
-
-
-STATUS_INTERRUPTED = 2
 
 
 def _run_in_chunks(run_chunk, n_samples_total: int, progress: bool | None, label: str):
