@@ -122,3 +122,15 @@ def _exit_code(argv):
         return main(argv)
     except SystemExit as exc:  # argparse errors
         return exc.code
+
+
+def test_full_model_archive_round_trip(tmp_path):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", tl.InitialStateProjectedWarning)
+        res = tl.simulate(tl.Scenario.preset("paper-full"), duration=0.05)
+    back = tl.load_result(res.save(tmp_path / "full.h5"))
+    assert back.scenario == res.scenario
+    for name in ("plant_state", "applied_forces", "cables", "attitudes", "body_rates",
+                 "attitude_errors"):
+        np.testing.assert_array_equal(getattr(back, name), getattr(res, name))
+    np.testing.assert_array_equal(back.quad_positions, res.quad_positions)

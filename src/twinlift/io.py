@@ -13,6 +13,15 @@ Layout (readable with plain ``h5py``; see ``docs/archive.md``)::
     /reference/x_d   (n, 3)    m;  /reference/q_r_d (n, 3) 1
     /quad_positions  (n, 2, 3) m
     /events          compound table: kind, time (s), step, index, value, fatal, message
+
+Only for some models (absent otherwise):
+
+    /plant_state     (n, 24)      elastic model: the plant state (layout E_* of twinlift.layout)
+    /applied_forces  (n, 2, 3) N  attitude layer: f_j R_j e3, the forces actually applied
+    /cables          (n, 2, 2)    elastic model: cable length l_j (m) and rate l_dot_j (m/s)
+    /attitudes       (n, 2, 3, 3) attitude layer: R_j (body to inertial)
+    /body_rates      (n, 2, 3)    rad/s, Omega_j in the body frame
+    /attitude_errors (n, 2, 2)    |e_Rj| (1) and |e_Omegaj| (rad/s)
 """
 
 from __future__ import annotations
@@ -31,6 +40,16 @@ FORMAT_VERSION = 1
 
 STATE_UNITS = {"x_r": "m", "v_r": "m/s", "q_r": "1", "omega_r": "rad/s", "q_1": "1",
                "omega_1": "rad/s", "q_2": "1", "omega_2": "rad/s"}
+#: optional series: unit and description
+OPTIONAL_SERIES = {
+    "plant_state": ("mixed", "elastic plant state, layout E_* (x_Q1 v_Q1 x_Q2 v_Q2 x_r v_r q_r "
+                             "omega_r)"),
+    "applied_forces": ("N", "forces f_j R_j e3 applied by the attitude layer, inertial frame"),
+    "cables": ("m, m/s", "cable length l_j and rate l_dot_j, last axis (l, l_dot)"),
+    "attitudes": ("1", "quadrotor attitudes R_j, body to inertial"),
+    "body_rates": ("rad/s", "quadrotor angular velocities Omega_j, body frame"),
+    "attitude_errors": ("1, rad/s", "|e_Rj| and |e_Omegaj|, last axis (e_R, e_Omega)"),
+}
 ERROR_UNITS = {"e_x": "m", "e_v": "m/s", "e_qr": "1", "e_wr": "rad/s", "e_q1": "1",
                "e_w1": "rad/s", "e_q2": "1", "e_w2": "rad/s"}
 
@@ -76,6 +95,10 @@ def save_result(result, path: str | Path) -> Path:
         _dataset(g, "x_d", result.reference["x_d"], "m", "desired rod centre")
         _dataset(g, "q_r_d", result.reference["q_r_d"], "1", "desired rod direction")
         _dataset(f, "quad_positions", result.quad_positions, "m", "quadrotor positions")
+        for name, (unit, description) in OPTIONAL_SERIES.items():
+            series = getattr(result, name)
+            if series is not None:
+                _dataset(f, name, series, unit, description)
         events = np.array(
             [(e.kind, e.time, e.step, e.index, e.value, e.fatal, e.message) for e in result.events],
             dtype=[("kind", h5py.string_dtype()), ("time", "f8"), ("step", "i8"),
@@ -116,7 +139,8 @@ def load_result(path: str | Path):
             reference_array=np.stack([f["reference"]["x_d"][()], f["reference"]["q_r_d"][()]],
                                      axis=1),
             events=events, status=str(f.attrs["status"]),
-            events_dropped=int(f.attrs.get("events_dropped", 0)))
+            events_dropped=int(f.attrs.get("events_dropped", 0)),
+            **{name: f[name][()] for name in OPTIONAL_SERIES if name in f})
 
 
 def _text(v) -> str:
