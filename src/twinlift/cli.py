@@ -41,7 +41,8 @@ def _positive_float(text: str) -> float:
 
 
 def _add_overrides(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--integrator", choices=sorted(INTEGRATORS), help="time integrator")
+    p.add_argument("--integrator", choices=[*sorted(INTEGRATORS), "radau", "lsoda"],
+                   help="time integrator")
     p.add_argument("--dt", type=_positive_float, help="time step, s")
     p.add_argument("--duration", type=_positive_float, help="final time, s")
     p.add_argument("--feedforward", choices=sorted(FEEDFORWARD_MODES),

@@ -80,12 +80,15 @@ class ControllerOptions(Frozen):
 class SolverOptions(Frozen):
     """Time integration: method, step, horizon, and the divergence guard."""
 
-    integrator: Literal["euler", "rk4-zoh", "rk4"] = Field(
-        "euler", description="euler (paper), rk4-zoh (control held), rk4 (continuous control)")
+    integrator: Literal["euler", "rk4-zoh", "rk4", "radau", "lsoda"] = Field(
+        "euler", description="euler (paper), rk4-zoh (control held), rk4 (continuous control), "
+                             "radau/lsoda (SciPy, adaptive: stiff elastic cables)")
     dt: PositiveReal = Field(0.002, description="time step h, s")
     duration: PositiveReal = Field(20.0, description="final time T, s")
     divergence_limit: PositiveReal = Field(
         1e3, description="the run stops when any error norm exceeds this (SI units of the norm)")
+    rtol: PositiveReal = Field(1e-8, description="radau/lsoda: relative tolerance")
+    atol: PositiveReal = Field(1e-10, description="radau/lsoda: absolute tolerance")
     min_separation: NonNegativeReal = Field(
         0.0, description="m; the run stops when the quadrotors come closer (0: no check)")
 
@@ -102,7 +105,12 @@ class SolverOptions(Frozen):
 
     @property
     def integrator_code(self) -> int:
-        return INTEGRATORS[self.integrator]
+        """Kernel code of a fixed-step method; the adaptive ones run in SciPy (-1)."""
+        return INTEGRATORS.get(self.integrator, -1)
+
+    @property
+    def adaptive(self) -> bool:
+        return self.integrator in ("radau", "lsoda")
 
 
 class CableOptions(Frozen):

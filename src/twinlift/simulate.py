@@ -279,7 +279,11 @@ def simulate(scenario: Scenario, *, integrator: str | None = None, dt: float | N
     changes = {OVERRIDES[k]: v for k, v in given.items() if v is not None}
     sc = scenario.replace(changes) if changes else scenario
 
-    if sc.model != "reduced" or sc.attitude.enabled:
+    if sc.solver.adaptive:
+        from twinlift.stiff import simulate_stiff
+
+        result = simulate_stiff(sc, _prepare(sc), progress)
+    elif sc.model != "reduced" or sc.attitude.enabled:
         from twinlift.full_loop import simulate_full
 
         result = simulate_full(sc, _prepare(sc), progress)

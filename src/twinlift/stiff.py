@@ -1,0 +1,191 @@
+"""Implicit and adaptive integration of the closed loop with SciPy (``radau``, ``lsoda``).
+
+For small cable ε the elastic model is stiff: its fast modes decay at rates ~ c̄ a_i/ε (§2.2), so
+an explicit method needs ``dt`` proportional to ε. ``solve_ivp`` with ``Radau`` (implicit,
+order 5, L-stable) or ``LSODA`` (switches between Adams and BDF) steps over the boundary layer
+with steps set by accuracy instead. The right-hand side is the compiled closed loop
+(:func:`twinlift.full_loop.control` + :func:`twinlift.full_loop.plant_rhs`); the reference is
+evaluated at each requested time. The attitude layer is not supported here: its desired rates
+come from backward differences of samples, which an adaptive method does not have.
+
+Use ``rk4`` with a small step for moderate ε (it is much faster per step); use ``radau`` when
+ε is so small that the RK4 step would be tiny, or to cross-check a fixed-step run.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+from scipy.integrate import solve_ivp
+
+from twinlift.control.geometric import error_norms_into
+from twinlift.errors import ScenarioError
+from twinlift.events import (
+    EV_CABLE_FORCE_SINGULAR,
+    EV_CABLE_SLACK,
+    EV_CABLE_TAUT,
+    EV_NON_FINITE,
+    EV_TENSION_NEGATIVE,
+    EV_TENSION_RESTORED,
+    decode_events,
+    new_event_arrays,
+)
+from twinlift.full_loop import control, initial_full_state, plant_rhs, retract_full
+from twinlift.layout import ERROR_SIZE, FULL_SIZE, MODELS, STATE_SIZE
+from twinlift.simulate import STATUS_COMPLETED, STATUS_NAMES, STATUS_STOPPED, _push_event
+
+_NO_ATTITUDE = np.zeros(8)
+_NO_J_Q = np.eye(3)
+
+
+@njit(cache=True)
+def closed_loop_derivative(model, X, xd_row, qd_row, dist_row, p_ctrl, p_plant, gains, ff_mode,
+                           k, c, tension_only, out):
+    """``dX/dt`` (48,) of the closed loop without the attitude layer; returns the tensions."""
+    xm = np.empty(STATE_SIZE)
+    cables = np.empty((2, 2))
+    R_d = np.zeros((2, 3, 3))
+    forces = np.zeros((2, 3))
+    moments = np.zeros((2, 3))
+    rates = np.zeros((2, 2, 3))
+    control(model, False, X, xd_row, qd_row, p_ctrl, p_plant, gains, ff_mode, _NO_ATTITUDE,
+            _NO_J_Q, rates, xm, cables, R_d, forces, moments)
+    return plant_rhs(model, False, X, forces, moments, p_plant, k, c, tension_only, dist_row,
+                     _NO_J_Q, out)
+
+
+@njit(cache=True)
+def record_samples(model, Xs, xd, qd, dist, p_ctrl, p_plant, gains, ff_mode, k, c, tension_only,
+                   min_cable_force, states, plant_states, inputs, tensions, errors, cables_out,
+                   events_code, events_step, events_index, events_value):
+    """Controller outputs, tensions and errors at given states ``Xs`` (n, 48); events.
+
+    Returns ``(n_valid, n_events, status)``: rows after a fatal event are not filled.
+    """
+    xm = np.empty(STATE_SIZE)
+    cables = np.empty((2, 2))
+    R_d = np.zeros((2, 3, 3))
+    forces = np.zeros((2, 3))
+    moments = np.zeros((2, 3))
+    rates = np.zeros((2, 2, 3))
+    dX = np.empty(FULL_SIZE)
+    err = np.empty(ERROR_SIZE)
+    n_events = 0
+    slack = np.zeros(2, dtype=np.bool_)
+    for i in range(Xs.shape[0]):
+        X = Xs[i]
+        terms, _, _, _ = control(model, False, X, xd[i], qd[i], p_ctrl, p_plant, gains, ff_mode,
+                                 _NO_ATTITUDE, _NO_J_Q, rates, xm, cables, R_d, forces, moments)
+        if not (terms.C1.n >= min_cable_force and terms.C2.n >= min_cable_force):
+            j, n_j = (1, terms.C1.n) if not terms.C1.n >= min_cable_force else (2, terms.C2.n)
+            n_events = _push_event(events_code, events_step, events_index, events_value,
+                                   n_events, EV_CABLE_FORCE_SINGULAR, i, j, n_j)
+            return i, n_events, STATUS_STOPPED
+        T_1, T_2 = plant_rhs(model, False, X, forces, moments, p_plant, k, c, tension_only,
+                             dist[i], _NO_J_Q, dX)
+        error_norms_into(terms, err)
+        finite = np.isfinite(T_1) and np.isfinite(T_2)
+        for n in range(ERROR_SIZE):
+            finite = finite and np.isfinite(err[n])
+        if not finite:
+            n_events = _push_event(events_code, events_step, events_index, events_value,
+                                   n_events, EV_NON_FINITE, i, 2, np.nan)
+            return i, n_events, STATUS_STOPPED
+        states[i] = xm
+        for n in range(STATE_SIZE):
+            plant_states[i, n] = X[n]
+        for j in range(2):
+            for cc in range(3):
+                inputs[i, j, cc] = forces[j, cc]
+            cables_out[i, j, 0] = cables[j, 0]
+            cables_out[i, j, 1] = cables[j, 1]
+        tensions[i, 0] = T_1
+        tensions[i, 1] = T_2
+        errors[i] = err
+        for j in range(2):
+            T = T_1 if j == 0 else T_2
+            now = T <= 0.0 if tension_only else T < 0.0
+            if now != slack[j]:
+                slack[j] = now
+                if tension_only:
+                    code = EV_CABLE_SLACK if now else EV_CABLE_TAUT
+                else:
+                    code = EV_TENSION_NEGATIVE if now else EV_TENSION_RESTORED
+                n_events = _push_event(events_code, events_step, events_index, events_value,
+                                       n_events, code, i, j + 1, T)
+    return Xs.shape[0], n_events, STATUS_COMPLETED
+
+
+def simulate_stiff(sc, prep, progress=None):
+    """Integrate with ``solve_ivp`` (``sc.solver.integrator`` = ``radau`` or ``lsoda``).
+
+    Output on the same time grid as the fixed-step methods (``dt`` sets the recording interval,
+    not the step); ``solver.rtol`` and ``solver.atol`` set the accuracy.
+    """
+    from twinlift.result import Result
+
+    if sc.attitude.enabled:
+        raise ScenarioError(f"solver.integrator = {sc.solver.integrator!r}: the adaptive "
+                            "integrators do not support the attitude layer (its desired rates "
+                            "come from backward differences of samples); use rk4",
+                            field="solver.integrator")
+    solver = sc.solver
+    model = MODELS[sc.model]
+    k, c = sc.cable.stiffness_and_damping(sc.params.m_Q)
+    tension_only = sc.cable.tension_only
+    ff = sc.controller.feedforward_code
+    X0 = initial_full_state(sc, prep)
+    plant = slice(0, STATE_SIZE)
+    X_full = np.zeros(FULL_SIZE)
+    dX = np.empty(FULL_SIZE)
+    position, attitude = sc.reference.position, sc.reference.attitude
+    disturbed = sc.disturbance.active
+
+    def fun(t, y):
+        X_full[plant] = y
+        retract_full(model, False, X_full)  # the rhs assumes unit q_r
+        xd_row = position.evaluate(np.array([t]), 4)[0]
+        qd_row = attitude.evaluate(np.array([t]), 4)[0]
+        dist_row = sc.disturbance.sample(np.array([t]))[0] if disturbed else np.zeros((4, 3))
+        closed_loop_derivative(model, X_full, xd_row, qd_row, dist_row, prep.params,
+                               prep.params, prep.gains, ff, k, c, tension_only, dX)
+        return dX[plant].copy()
+
+    method = {"radau": "Radau", "lsoda": "LSODA"}[solver.integrator]
+    try:
+        sol = solve_ivp(fun, (0.0, prep.t[-1]), X0[plant], method=method, t_eval=prep.t,
+                        rtol=solver.rtol, atol=solver.atol)
+        status_code = STATUS_COMPLETED if sol.success else STATUS_STOPPED
+        Y = sol.y.T
+    except KeyboardInterrupt:
+        status_code, Y = 2, np.empty((0, STATE_SIZE))
+    n = Y.shape[0]
+    Xs = np.zeros((n, FULL_SIZE))
+    Xs[:, plant] = Y
+    for row in Xs:
+        retract_full(model, False, row)
+    stride = prep.ref_stride
+    xd = np.ascontiguousarray(prep.xd[: n * stride: stride])
+    qd = np.ascontiguousarray(prep.qd[: n * stride: stride])
+    dist = np.ascontiguousarray(prep.dist[: n * stride: stride])
+    states = np.empty((n, STATE_SIZE))
+    plant_states = np.empty((n, STATE_SIZE))
+    inputs = np.empty((n, 2, 3))
+    tensions = np.empty((n, 2))
+    errors = np.empty((n, ERROR_SIZE))
+    cables = np.empty((n, 2, 2))
+    events = new_event_arrays()
+    n_valid, n_events, record_status = record_samples(
+        model, Xs, xd, qd, dist, prep.params, prep.params, prep.gains, ff, k, c, tension_only,
+        sc.controller.min_cable_force, states, plant_states, inputs, tensions, errors, cables,
+        *events)
+    if record_status != STATUS_COMPLETED:
+        status_code = STATUS_STOPPED
+    elastic = sc.model == "elastic"
+    return Result(
+        scenario=sc, t=prep.t[:n_valid], state=states[:n_valid], inputs=inputs[:n_valid],
+        tensions=tensions[:n_valid], error_array=errors[:n_valid],
+        reference_array=prep.reference_at_samples(n_valid),
+        events=decode_events(*events, n_events, solver.dt), status=STATUS_NAMES[status_code],
+        plant_state=plant_states[:n_valid] if elastic else None,
+        cables=cables[:n_valid] if elastic else None)
