@@ -8,6 +8,7 @@ Public API::
     res.t, res.errors["e_x"], res.tensions, res.inputs, res.events, res.summary()
     res.save("run.h5"); tl.load_result("run.h5")
     tl.plots.paper_figures(res, "out/")
+    tl.certify(sc)                            # Theorem 4.1 / 6.1 quantities (analysis.certify)
 
 Equations: ``equations.md`` (corrected re-derivation of the paper); errata in ``docs/errata.md``.
 """
@@ -38,6 +39,10 @@ def __getattr__(name: str):
         from twinlift.viz import plots
 
         return plots
+    if name in ("certify", "disturbance_study"):  # SciPy's optimisers load on first use
+        from twinlift import analysis
+
+        return getattr(analysis, name)
     raise AttributeError(f"module 'twinlift' has no attribute {name!r}")
 
 

@@ -8,6 +8,7 @@ allowed).
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import sys
 import warnings
@@ -77,6 +78,11 @@ def build_parser() -> argparse.ArgumentParser:
     ssub.add_parser("list", help="list the presets")
     s = ssub.add_parser("check", help="validate a scenario file")
     s.add_argument("file", type=Path)
+
+    for module_name, add_parser, command, handler in EXTENSIONS:
+        module = importlib.import_module(module_name)
+        getattr(module, add_parser)(sub)
+        COMMANDS[command] = getattr(module, handler)
     return parser
 
 
@@ -191,6 +197,13 @@ def cmd_scenario(args) -> int:
 
 
 COMMANDS = {"reproduce": cmd_reproduce, "run": cmd_run, "scenario": cmd_scenario}
+
+#: subcommands that live beside the code they drive: (module, add-parser function, command,
+#: handler). Each handler returns the exit code and reports bad input as ScenarioError.
+EXTENSIONS = [
+    ("twinlift.analysis.certify", "add_certify_parser", "certify", "cmd_certify"),
+    ("twinlift.analysis.certify", "add_disturb_parser", "disturb", "cmd_disturb"),
+]
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -1,0 +1,760 @@
+"""``twinlift certify``: Theorem 4.1 evaluated for a scenario's gains (``equations.md`` §7).
+
+:func:`certify` simulates the scenario, recomputes the error vectors along the run
+(:func:`twinlift.analysis.lyapunov.trajectory_terms`) and evaluates the certificate
+
+* **a posteriori, on the visited domain**: ``ψ_i = max_t Ψ_i(t)``, ``ē = max_t |e|`` and
+  ``Ω̄_j = max_t |ω̃_j(t)|`` measured along the run, ``Ω̄_r``, ``Ω̄̇_r``, ``Ā`` from the reference
+  on the time grid; the free constants maximise ``λ_min(W)``. Certified (conditions 1, 2) means
+  that the inequality chain of Theorem 4.1 proves ``V(t) ≤ V(0) e^{−rate t}`` along this run;
+* **a priori, on the largest certifiable scaling of that domain** (``region``): the largest
+  ``s`` for which ``s × visited domain`` is certified with ``Ω̄_j`` bounded over the whole domain
+  (:func:`~twinlift.analysis.lyapunov.cable_rate_bound`), and its certified level: every state
+  with ``V < level`` converges exponentially;
+* on a **user-given domain** (a priori, with the scenario's ``V(0)`` for condition 3);
+* with ``search=True``, for **searched gains**: the largest certifiable scale of the template
+  (the user domain, else the visited one) over gains and constants, the certificate of the best
+  gains, and two simulations with them: from the scenario's own initial state, and from its
+  initial errors shrunk until ``V(0)`` is below the certified level (where the certificate
+  applies: the run must stay in the certified domain and decay at the certified rate).
+
+The report is a frozen :class:`CertificateReport`; ``.as_dict()`` is its JSON.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from twinlift.analysis.lyapunov import (
+    Z_NAMES,
+    Certificate,
+    Domain,
+    FreeConstants,
+    ScaleSearch,
+    TrajectoryTerms,
+    certified_levels,
+    domain_constants,
+    evaluate_certificate,
+    gains_array,
+    gains_dict,
+    largest_certifiable_scale,
+    lyapunov_function,
+    optimise_free_constants,
+    trajectory_terms,
+    trajectory_terms_from_states,
+    ultimate_bound,
+)
+from twinlift.control.geometric import control_terms
+from twinlift.errors import InitialStateProjectedWarning, ScenarioError
+from twinlift.layout import FF_EXACT, Q_1, Q_2, Q_R, STATE_FIELDS, V_R, W_1, W_2, W_R, X_R
+from twinlift.reference import sample_reference
+from twinlift.scenario import Scenario, load_scenario
+
+EXIT_OK = 0
+EXIT_FAILED_RUN = 1
+EXIT_BAD_INPUT = 2
+
+
+# ==============================================================================================
+# helpers
+# ==============================================================================================
+
+
+def _simulate(scenario: Scenario, **overrides):
+    from twinlift.simulate import simulate
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", InitialStateProjectedWarning)
+        result = simulate(scenario, **overrides)
+    notes = [str(w.message) for w in caught if issubclass(w.category, InitialStateProjectedWarning)]
+    return result, notes
+
+
+def _unit(v):
+    v = np.asarray(v, dtype=float)
+    return v / np.linalg.norm(v)
+
+
+def _tangent(q, v):
+    return v - (v @ q) * q
+
+
+def _rotate_toward(base, target_old, base_old, sigma):
+    """A unit vector at ``σ`` times the angle between ``base_old`` and ``target_old`` from
+    ``base``, turned about the axis ``base_old × target_old`` (made perpendicular to ``base``)."""
+    cross = np.cross(base_old, target_old)
+    s = np.linalg.norm(cross)
+    angle = math.atan2(s, float(base_old @ target_old))
+    if s < 1e-15:
+        return base.copy()
+    axis = _tangent(base, cross / s)
+    n = np.linalg.norm(axis)
+    if n < 1e-15:
+        return base.copy()
+    axis /= n
+    phi = sigma * angle
+    return math.cos(phi) * base + math.sin(phi) * np.cross(axis, base)
+
+
+def _initial_terms(scenario: Scenario, x0: np.ndarray, gains=None):
+    xd, qd = sample_reference(scenario.reference, np.array([0.0]))
+    g = scenario.gains.to_array() if gains is None else gains_array(gains)
+    return control_terms(np.ascontiguousarray(x0), xd[0], qd[0], scenario.params.to_array(), g,
+                         FF_EXACT), xd[0], qd[0]
+
+
+def shrink_initial_errors(scenario: Scenario, sigma: float) -> Scenario:
+    """The scenario with its initial tracking errors scaled by ``σ ∈ [0, 1]``.
+
+    ``e_x(0), e_v(0)`` are scaled exactly; ``q_r(0)`` and ``q_j(0)`` are turned toward ``q̃_r(0)``
+    and ``q̃_j(0)`` (the latter recomputed at the new rod state) so that their angles scale by
+    ``σ``; ``ω_i(0) = Π_{q_i} ω̃_i + σ Π_{q_i} e_ωi(0)``. ``σ = 1`` gives back the (projected)
+    initial state, ``σ = 0`` the state on the reference (all errors zero).
+    """
+    from twinlift.simulate import project_initial_state
+
+    if not 0.0 <= sigma <= 1.0:
+        raise ScenarioError(f"sigma = {sigma!r}: must lie in [0, 1]", field="sigma")
+    x0, _ = project_initial_state(scenario.initial.to_array(), warn=False)
+    old, xd, qd = _initial_terms(scenario, x0)
+    x = x0.copy()
+    x[X_R:X_R + 3] = xd[0] + sigma * (x0[X_R:X_R + 3] - xd[0])
+    x[V_R:V_R + 3] = xd[1] + sigma * (x0[V_R:V_R + 3] - xd[1])
+    q_d = _unit(qd[0])
+    q_r = _unit(_rotate_toward(q_d, x0[Q_R:Q_R + 3], q_d, sigma))
+    w_tilde = np.cross(qd[0], qd[1])
+    x[Q_R:Q_R + 3] = q_r
+    x[W_R:W_R + 3] = _tangent(q_r, w_tilde + sigma * np.array(old.L0.e_wr))
+    mid, _, _ = _initial_terms(scenario, x)  # q̃_j depends on the rod state only
+    for iq, new_c, old_c in ((Q_1, mid.C1, old.C1), (Q_2, mid.C2, old.C2)):
+        q_j = _unit(_rotate_toward(_unit(new_c.q_tilde), x0[iq:iq + 3], _unit(old_c.q_tilde),
+                                   sigma))
+        x[iq:iq + 3] = q_j
+    new, _, _ = _initial_terms(scenario, x)  # ω̃_j depends on q_j, not on ω_j
+    for (iq, iw), new_c, old_c in (((Q_1, W_1), new.C1, old.C1), ((Q_2, W_2), new.C2, old.C2)):
+        q_j = x[iq:iq + 3]
+        x[iw:iw + 3] = _tangent(q_j, np.array(new_c.omega_tilde) + sigma * np.array(old_c.e_w))
+    changes = {f"initial.{name}": [float(v) for v in x[i:i + 3]]
+               for name, i in STATE_FIELDS.items()}
+    return scenario.replace(changes, name=f"{scenario.name}-shrunk-{sigma:.3g}")
+
+
+def initial_lyapunov(scenario: Scenario, gains: Any, free: FreeConstants) -> float:
+    """``V(0)`` of a scenario's (projected) initial state for given gains and constants."""
+    from twinlift.simulate import project_initial_state
+
+    x0, _ = project_initial_state(scenario.initial.to_array(), warn=False)
+    xd, qd = sample_reference(scenario.reference, np.array([0.0]))
+    terms = trajectory_terms_from_states(x0[None], xd, qd, scenario.params.to_array(), gains)
+    return float(lyapunov_function(terms, gains, free)["V"][0])
+
+
+def _initial_lyapunov_fn(scenario: Scenario, gains: Any):
+    """``free -> V(0)``: the error vectors at t = 0 are computed once for these gains."""
+    from twinlift.simulate import project_initial_state
+
+    x0, _ = project_initial_state(scenario.initial.to_array(), warn=False)
+    xd, qd = sample_reference(scenario.reference, np.array([0.0]))
+    terms = trajectory_terms_from_states(x0[None], xd, qd, scenario.params.to_array(), gains)
+    return lambda free: float(lyapunov_function(terms, gains, free)["V"][0])
+
+
+def _num(v):
+    if v is None:
+        return None
+    v = float(v)
+    return v if math.isfinite(v) else None
+
+
+def _trajectory_measurements(terms: TrajectoryTerms, V: np.ndarray, cert: Certificate,
+                             domain: Domain | None = None) -> dict[str, Any]:
+    """Measured decay of V and |z| along a run, against the certificate's rate and domain."""
+    t = terms.t
+    z = np.linalg.norm(terms.z, axis=1)
+    out = {"V0": _num(V[0]), "V_final": _num(V[-1]), "z0": _num(z[0]), "z_final": _num(z[-1]),
+           "t_final": _num(t[-1])}
+    if t[-1] > 0 and V[0] > 0 and V[-1] > 0:
+        out["rate_measured"] = _num(math.log(V[0] / V[-1]) / t[-1])
+    else:
+        out["rate_measured"] = None
+    if cert.decays:
+        # worst ratio of V(t) to the certified envelope V(0) exp(-rate t) (≤ 1 if it holds)
+        out["V_over_envelope_max"] = _num(np.max(V / (V[0] * np.exp(-cert.rate_V * t))))
+        out["z_over_transient_bound_max"] = _num(np.max(z / cert.transient_bound(z[0], t)))
+    if domain is not None:
+        inside = domain.contains(terms.z, terms.psi, rtol=1e-9)
+        out["fraction_in_domain"] = _num(inside.mean())
+    return out
+
+
+# ==============================================================================================
+# the report
+# ==============================================================================================
+
+
+@dataclass(frozen=True)
+class SearchReport:
+    """The ``--search`` part of a report (see :func:`certify`)."""
+
+    template: Domain
+    scale: ScaleSearch
+    certificate: Certificate | None
+    own_start: dict[str, Any]
+    certified_start: dict[str, Any]
+    sigma: float | None
+
+    def as_dict(self) -> dict[str, Any]:
+        cert = self.certificate
+        return {
+            "template": self.template.as_dict(),
+            "scale": _num(self.scale.scale),
+            "bracket": [_num(v) for v in self.scale.bracket],
+            "evaluations": int(self.scale.evaluations),
+            "gains": dict(self.scale.gains),
+            "certificate": None if cert is None else cert.as_dict(),
+            "sigma": _num(self.sigma),
+            "own_start": self.own_start,
+            "certified_start": self.certified_start,
+        }
+
+
+@dataclass(frozen=True)
+class CertificateReport:
+    """What :func:`certify` found. ``certified`` is the a-posteriori certificate on the visited
+    domain (``visited``); ``region``, ``user`` and ``search`` are the a-priori ones."""
+
+    scenario: str
+    status: str
+    failure: str
+    notes: tuple[str, ...]
+    visited: Certificate | None
+    visited_paper: Certificate | None
+    measured: dict[str, Any]
+    region: ScaleSearch | None
+    region_V0: float | None
+    user: Certificate | None
+    search: SearchReport | None = None
+
+    @property
+    def certified(self) -> bool:
+        return self.visited is not None and self.visited.certified
+
+    def as_dict(self) -> dict[str, Any]:
+        v = self.visited
+        out: dict[str, Any] = {"scenario": self.scenario, "status": self.status,
+                               "failure": self.failure or None, "notes": list(self.notes)}
+        if v is not None:
+            d = v.as_dict()
+            out.update({k: d[k] for k in ("certified", "lambda_W", "lambda_P_lower_min",
+                                          "lambda_P_upper_max", "rate", "domain", "gains",
+                                          "reasons")})
+            out["visited"] = d
+        else:
+            out.update(certified=False, lambda_W=None, lambda_P_lower_min=None,
+                       lambda_P_upper_max=None, rate=None, domain=None, gains=None,
+                       reasons=[{"name": "simulation", "message": self.failure}])
+            out["visited"] = None
+        out["visited_paper_W"] = None if self.visited_paper is None else {
+            "lambda_W": _num(self.visited_paper.lambda_W),
+            "certified": self.visited_paper.certified,
+            "free_constants": self.visited_paper.free.as_dict()}
+        out["measured"] = self.measured
+        if self.region is not None:
+            r = self.region
+            out["region"] = {
+                "scale": _num(r.scale), "bracket": [_num(b) for b in r.bracket],
+                "certificate": None if r.certificate is None or not r.scale
+                else r.certificate.as_dict(),
+                "V0": _num(self.region_V0),
+                "initial_state_certified": bool(
+                    r.scale and self.region_V0 is not None and r.certificate is not None
+                    and self.region_V0 < r.certificate.level),
+            }
+        else:
+            out["region"] = None
+        out["user_domain"] = None if self.user is None else self.user.as_dict()
+        out["search"] = None if self.search is None else self.search.as_dict()
+        return out
+
+    def summary_text(self) -> str:
+        """A short human summary (what the CLI prints)."""
+        lines = [f"certify: scenario {self.scenario!r} (simulation {self.status})"]
+        if self.failure:
+            lines.append(f"  simulation: {self.failure}")
+        v = self.visited
+        if v is not None:
+            d = v.domain
+            lines.append(
+                f"  visited domain: psi_r={d.psi_r:.3g} psi_1={d.psi_1:.3g} psi_2={d.psi_2:.3g} "
+                f"|e_x|<={d.e_x:.3g} |e_v|<={d.e_v:.3g} |e_wr|<={d.e_wr:.3g}; "
+                f"sup|w~_j| = {v.constants.Omega_1:.3g}, {v.constants.Omega_2:.3g}")
+            verdict = "CERTIFIED" if v.certified else "NOT certified"
+            lines.append(f"  gains {verdict} on it (a posteriori): lambda_min(W) = "
+                         f"{v.lambda_W:.4g} at the best c's; paper's block W: "
+                         f"{self.visited_paper.lambda_W:.4g}")
+            if v.certified:
+                lines.append(f"    V decays at >= {v.rate_V:.4g} 1/s along the run "
+                             f"(measured {self.measured.get('rate_measured') or float('nan'):.4g})")
+            for c in v.failing():
+                lines.append(f"    fails {c.name}: {c.message}")
+        if self.region is not None:
+            r = self.region
+            if r.scale and r.certificate is not None:
+                lines.append(
+                    f"  a priori: {r.scale:.3g} x visited domain is certified "
+                    f"(lambda_W = {r.certificate.lambda_W:.3g}, "
+                    f"rate {r.certificate.rate_V:.3g} 1/s, "
+                    f"level V < {r.certificate.level:.3g}; this run's V(0) = "
+                    f"{self.region_V0:.3g})")
+            else:
+                lines.append("  a priori: no scaling of the visited domain down to "
+                             f"{r.bracket[1]:.2g} is certified")
+        if self.user is not None:
+            u = self.user
+            verdict = "CERTIFIED" if u.certified else "NOT certified"
+            lines.append(f"  user domain: {verdict} (lambda_W = {u.lambda_W:.4g}, level "
+                         f"{u.level:.4g}, V(0) = {u.V0:.4g})")
+            for c in u.failing():
+                lines.append(f"    fails {c.name}: {c.message}")
+        if self.search is not None:
+            s = self.search
+            if s.certificate is not None and s.scale.scale:
+                c = s.certificate
+                gains = ", ".join(f"{k}={val:.3g}" for k, val in s.scale.gains.items())
+                lines.append(f"  search: {s.scale.scale:.3g} x template certified with {gains}")
+                lines.append(f"    lambda_W = {c.lambda_W:.4g}, rate {c.rate_V:.4g} 1/s, "
+                             f"level {c.level:.4g}")
+                own = s.own_start
+                lines.append(f"    from the scenario's initial state: {own.get('status')}, "
+                             f"final |z| = {own.get('z_final') or float('nan'):.3g}")
+                cs = s.certified_start
+                if cs:
+                    lines.append(
+                        f"    from initial errors x {s.sigma:.3g} (V(0) below the level): "
+                        f"{cs.get('status')}, in domain {cs.get('fraction_in_domain')}, "
+                        f"V/envelope <= {cs.get('V_over_envelope_max') or float('nan'):.3g}")
+            else:
+                lines.append("  search: no gains found that certify any scaling of the template")
+        return "\n".join(lines)
+
+
+# ==============================================================================================
+# certify
+# ==============================================================================================
+
+
+def _as_domain(domain) -> Domain | None:
+    if domain is None or isinstance(domain, Domain):
+        return domain
+    if isinstance(domain, str):
+        return Domain.parse(domain)
+    if isinstance(domain, dict):
+        try:
+            return Domain(**domain)
+        except TypeError as exc:
+            raise ScenarioError(f"domain: {exc}", field="domain") from None
+    raise ScenarioError(f"domain: expected a Domain, a mapping or 'psi_r,psi_q,e_x,e_v,e_w', "
+                        f"got {type(domain).__name__}", field="domain")
+
+
+def _run_summary(result, terms: TrajectoryTerms | None = None, V=None, cert=None,
+                 domain=None) -> dict[str, Any]:
+    out: dict[str, Any] = {"status": result.status, "integrator": result.scenario.solver.integrator,
+                           "failure": result.failure_message() or None}
+    if terms is not None and V is not None and cert is not None:
+        out.update(_trajectory_measurements(terms, V, cert, domain))
+    else:
+        z = np.linalg.norm(result.error_array, axis=1)
+        out.update(z0=_num(z[0]) if z.size else None, z_final=_num(z[-1]) if z.size else None)
+    if result.t.size:
+        z = np.linalg.norm(result.error_array, axis=1)
+        out["converged"] = bool(result.ok and z[-1] < 1e-2 * max(z[0], 1e-12))
+    return out
+
+
+def certify(scenario: Scenario, domain: Domain | str | dict | None = None, search: bool = False,
+            *, region: bool = True, tol: float = 0.02,
+            gain_bounds: tuple[float, float] = (0.25, 4.0)) -> CertificateReport:
+    """Evaluate Theorem 4.1 for a scenario (see the module docstring for what is computed).
+
+    Parameters
+    ----------
+    scenario : Scenario
+    domain : Domain, str or dict, optional
+        A user domain (``"psi_r,psi_q,e_x,e_v,e_w"``): certified a priori with the scenario's
+        ``V(0)``; with ``search``, also the template of the gain search.
+    search : bool
+        Search gains (in ``gain_bounds`` × the scenario's gains) and constants that certify the
+        largest scaling of the template, and simulate them.
+    region : bool
+        Compute the largest a-priori certifiable scaling of the visited domain for the
+        scenario's own gains (a bisection; a few seconds).
+    tol : float
+        Relative tolerance of the bisections on the scale.
+    """
+    if not isinstance(scenario, Scenario):
+        raise ScenarioError("scenario: expected a twinlift.Scenario, got "
+                            f"{type(scenario).__name__}")
+    user_domain = _as_domain(domain)
+    params = scenario.params.to_array()
+    gains = gains_dict(scenario.gains)
+
+    result, notes = _simulate(scenario)
+    if result.t.size < 2:
+        return CertificateReport(scenario.name, result.status, result.failure_message()
+                                 or "no samples recorded", tuple(notes), None, None, {}, None,
+                                 None, None)
+    terms = trajectory_terms(result)
+    ref = terms.reference
+    visited = terms.visited_domain()
+    const_v = terms.measured_constants(params)
+
+    fc = optimise_free_constants(gains, const_v)
+    V = lyapunov_function(terms, gains, fc.free)["V"]
+    cert_v = evaluate_certificate(gains, fc.free, visited, const_v, V0=float(V[0]),
+                                  mode="trajectory")
+    fc_p = optimise_free_constants(gains, const_v, matrix="paper")
+    V_p = lyapunov_function(terms, gains, fc_p.free)["V"]
+    cert_vp = evaluate_certificate(gains, fc_p.free, visited, const_v, V0=float(V_p[0]),
+                                   mode="trajectory", matrix="paper")
+    measured = _trajectory_measurements(terms, V, cert_v)
+
+    region_result = None
+    region_V0 = None
+    if region:
+        region_result = largest_certifiable_scale(params, visited, ref, gains, tol=tol)
+        if region_result.scale and region_result.certificate is not None:
+            region_V0 = initial_lyapunov(scenario, gains, region_result.certificate.free)
+
+    cert_u = None
+    if user_domain is not None:
+        const_u = domain_constants(params, gains, user_domain, ref)
+        V0_fn = _initial_lyapunov_fn(scenario, gains)
+        fc_u = optimise_free_constants(gains, const_u, domain=user_domain, V0_fn=V0_fn)
+        cert_u = evaluate_certificate(gains, fc_u.free, user_domain, const_u,
+                                      V0=V0_fn(fc_u.free), mode="domain")
+
+    search_report = None
+    if search:
+        search_report = _search(scenario, user_domain or visited, ref,
+                                None if region_result is None or user_domain is not None
+                                else region_result.scale, tol, gain_bounds)
+
+    return CertificateReport(scenario.name, result.status, result.failure_message(),
+                             tuple(notes), cert_v, cert_vp, measured, region_result, region_V0,
+                             cert_u, search_report)
+
+
+def _search(scenario: Scenario, template: Domain, ref, s_known, tol,
+            gain_bounds) -> SearchReport:
+    params = scenario.params.to_array()
+    found = largest_certifiable_scale(params, template, ref, scenario.gains, search=True,
+                                      tol=tol, s_known=s_known or None, bounds=gain_bounds)
+    cert = found.certificate if found.scale else None
+    if cert is None:
+        return SearchReport(template, found, None, {}, {}, None)
+    g = found.gains
+    searched = scenario.replace({"gains": g}, name=f"{scenario.name}-searched")
+
+    # 1. the searched gains from the scenario's own initial state (not necessarily certified)
+    res_own, _ = _simulate(searched)
+    own = _run_summary(res_own)
+    V0_own = initial_lyapunov(searched, g, cert.free)
+    own.update(V0=_num(V0_own), inside_certified_level=bool(V0_own < cert.level))
+
+    # 2. initial errors shrunk until V(0) < level/2, simulated with continuous control (rk4): the
+    #    certificate applies, so the run must stay in the certified domain and decay at its rate
+    sigma, start = 1.0, searched
+    V0 = V0_own
+    for _ in range(60):
+        if V0 < 0.5 * cert.level:
+            break
+        sigma *= max(0.05, min(0.9, 0.9 * math.sqrt(0.5 * cert.level / V0)))
+        start = shrink_initial_errors(searched, sigma)
+        V0 = initial_lyapunov(start, g, cert.free)
+    certified_start: dict[str, Any] = {}
+    if V0 < 0.5 * cert.level:
+        res, _ = _simulate(start, integrator="rk4")
+        terms = trajectory_terms(res)
+        V = lyapunov_function(terms, g, cert.free)["V"]
+        certified_start = _run_summary(res, terms, V, cert, cert.domain)
+        certified_start["V0_over_level"] = _num(V0 / cert.level)
+    else:
+        sigma = None
+    return SearchReport(template, found, cert, own, certified_start, sigma)
+
+
+# ==============================================================================================
+# Theorem 6.1 against simulation: the disturbance study (issue 4, part 5)
+# ==============================================================================================
+
+#: channel groups of the study (names of twinlift.disturbances.CHANNELS)
+STUDY_CHANNELS = {
+    "cables": ("cable_1", "cable_2"),
+    "rod_force": ("rod_force",),
+    "rod_torque": ("rod_torque",),
+    "all": ("rod_force", "rod_torque", "cable_1", "cable_2"),
+}
+
+
+def _disturbed(scenario: Scenario, channels: tuple[str, ...], level: float) -> Scenario:
+    """The scenario with the given channels at bound ``level`` (N). A channel the scenario already
+    configures keeps its kind and shape; otherwise it is random piecewise-constant (hold 0.5 s,
+    one seed per channel)."""
+    changes: dict[str, Any] = {}
+    for i, name in enumerate(channels):
+        current = getattr(scenario.disturbance, name)
+        if current.kind == "none":
+            changes[f"disturbance.{name}"] = {"kind": "random", "bound": float(level),
+                                              "hold": 0.5, "seed": 11 + i}
+        else:
+            changes[f"disturbance.{name}.bound"] = float(level)
+    return scenario.replace(changes, name=f"{scenario.name}-disturbed-{level:g}")
+
+
+def _tail(terms: TrajectoryTerms, mask: np.ndarray) -> TrajectoryTerms:
+    return TrajectoryTerms(t=terms.t[mask], vectors=terms.vectors[mask], psi=terms.psi[mask],
+                           dots=terms.dots[mask], cable_force=terms.cable_force[mask],
+                           cable_rate=terms.cable_rate[mask], reference=terms.reference)
+
+
+def disturbance_study(scenario: Scenario, levels, channels: str = "cables", *,
+                      tail: float = 0.25, integrator: str = "rk4") -> dict[str, Any]:
+    """Ultimate error under bounded disturbances against the bound of Theorem 6.1.
+
+    For each level δ (N) the chosen channels get ``|Δ| ≤ δ`` (:func:`_disturbed`), the scenario
+    is simulated (``integrator``, default ``rk4``: continuous control, so that the Euler O(h)
+    error floor does not mix with the disturbance), and over the last ``tail`` fraction of the
+    run:
+
+    * the measured ultimate error ``max |z|``;
+    * the a-posteriori certificate of that part of the run (visited domain, constants measured
+      on it, free constants maximising λ_W) and, where ``λ_W > 0``, Theorem 6.1 with the applied
+      bounds: ``E`` (:func:`~twinlift.analysis.lyapunov.disturbance_vector`), ``d_1`` and
+      ``limsup |z| ≤ (|E|/λ_W)√(λ_max(P_upper)/λ_min(P_lower))``; ``V`` decreases wherever
+      ``V > d_1``, so on the tail ``V ≤ max(V(t_0), d_1)`` (reported as ``V_tail_start/d_1``);
+    * ``conservativeness = bound / measured``, and the log–log slope of measured error vs level
+      (1 for a linear response);
+    * ``inside_domain``: whether ``{V ≤ d_1}`` fits in the tail's domain (below its certified
+      level, :func:`~twinlift.analysis.lyapunov.certified_levels`), which Theorem 6.1 needs to be
+      self-consistent; a bound far above the measured error is still an upper bound, but a
+      bound outside the domain certifies nothing by itself.
+
+    The §6 model adds ``Δq_j/(m_Q L_c)`` to ``ė_ωj`` only; on the reduced plant a cable
+    disturbance does exactly that (it is perpendicular to the cable and does not change the
+    tensions), so for ``channels="cables"`` the comparison is exact. A rod force or torque on
+    the reduced plant also changes the cable tensions and the rod accelerations the cable loop
+    predicts, so the effective disturbances of the error equations differ from the applied ones
+    (see ``docs/certificates.md``); the bound is then reported with the applied bounds as ``E``.
+    """
+    if channels not in STUDY_CHANNELS:
+        raise ScenarioError(f"channels = {channels!r}: allowed: {', '.join(STUDY_CHANNELS)}",
+                            field="channels")
+    levels = [float(v) for v in levels]
+    if not levels or any(not (v >= 0.0 and math.isfinite(v)) for v in levels):
+        raise ScenarioError(f"levels = {levels!r}: need one or more finite numbers >= 0 (N)",
+                            field="levels")
+    if not 0.0 < tail < 1.0:
+        raise ScenarioError(f"tail = {tail!r}: must lie in (0, 1)", field="tail")
+    names = STUDY_CHANNELS[channels]
+    params = scenario.params.to_array()
+    gains = gains_dict(scenario.gains)
+    rows = []
+    for level in levels:
+        sc = _disturbed(scenario, names, level)
+        result, _ = _simulate(sc, integrator=integrator)
+        row: dict[str, Any] = {"level": level, "status": result.status,
+                               "failure": result.failure_message() or None}
+        if result.t.size < 4:
+            rows.append(row)
+            continue
+        terms = trajectory_terms(result)
+        t0 = (1.0 - tail) * result.t[-1]
+        sub = _tail(terms, result.t >= t0)
+        z = np.linalg.norm(sub.z, axis=1)
+        row.update(tail_start=_num(sub.t[0]), ultimate_z=_num(z.max()),
+                   ultimate={k: _num(v) for k, v in zip(Z_NAMES, sub.z.max(axis=0),
+                                                          strict=True)})
+        const = sub.measured_constants(params)
+        fc = optimise_free_constants(gains, const, restarts=2)
+        cert = evaluate_certificate(gains, fc.free, sub.visited_domain(), const,
+                                    mode="trajectory")
+        row.update(lambda_W=_num(cert.lambda_W), tail_domain=cert.domain.as_dict())
+        bounds = sc.disturbance.bounds
+        if cert.decays:
+            lv = certified_levels(gains, fc.free, cert.domain)
+            ub = ultimate_bound(cert, params, bounds["rod_force"], bounds["rod_torque"],
+                                bounds["cable_1"], bounds["cable_2"])
+            V = lyapunov_function(sub, gains, fc.free)["V"]
+            row.update(bound_z=_num(ub.z_limsup), d_1=_num(ub.d_1), E=ub.as_dict()["E"],
+                       V_tail_start_over_d_1=_num(V[0] / ub.d_1) if ub.d_1 > 0 else None,
+                       V_tail_max_over_d_1=_num(V.max() / ub.d_1) if ub.d_1 > 0 else None,
+                       holds=bool(z.max() <= ub.z_limsup),
+                       # Theorem 6.1 proper needs the ultimate set {V <= d_1} inside the domain
+                       # whose constants were used: below the domain's certified level
+                       inside_domain=bool(ub.d_1 < min(min(lv[0]), min(lv[1].values()))),
+                       conservativeness=_num(ub.z_limsup / z.max()) if z.max() > 0 else None)
+        else:
+            row.update(bound_z=None, holds=None,
+                       note="lambda_W <= 0 on the tail: Theorem 6.1 gives no bound here")
+        rows.append(row)
+    measured = [(r["level"], r.get("ultimate_z")) for r in rows
+                if r.get("ultimate_z") and r["level"] > 0]
+    slope = None
+    if len(measured) >= 2:
+        x, y = np.log([m[0] for m in measured]), np.log([m[1] for m in measured])
+        slope = float(np.polyfit(x, y, 1)[0])
+    return {"scenario": scenario.name, "channels": list(names), "integrator": integrator,
+            "tail": tail, "levels": rows, "slope": slope,
+            "exact_model": channels == "cables",
+            "all_hold": all(r.get("holds") is not False for r in rows)}
+
+
+def write_disturbance_study(study: dict[str, Any], out: str | Path) -> dict[str, Path]:
+    """``disturbance_study.json`` and ``disturbance_study.{png,pdf}`` (log–log: measured
+    ultimate |z| and the Theorem 6.1 bound against the level) into ``out``."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = {"json": out / "disturbance_study.json"}
+    paths["json"].write_text(json.dumps(study, indent=2, allow_nan=False) + "\n")
+    rows = [r for r in study["levels"] if r.get("ultimate_z") and r["level"] > 0]
+    fig = Figure(figsize=(6.0, 4.2))
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot(1, 1, 1)
+    if rows:
+        lv = [r["level"] for r in rows]
+        ax.loglog(lv, [r["ultimate_z"] for r in rows], "o-", label="measured max |z| (tail)")
+        b = [(r["level"], r["bound_z"]) for r in rows if r.get("bound_z")]
+        if b:
+            ax.loglog(*zip(*b, strict=True), "s--", label="Theorem 6.1 bound")
+    ax.set_xlabel("disturbance bound (N) on " + ", ".join(study["channels"]))
+    ax.set_ylabel("|z|")
+    slope = study.get("slope")
+    ax.set_title(f"{study['scenario']}: ultimate error vs disturbance"
+                 + (f" (slope {slope:.2f})" if slope is not None else ""))
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    for ext in ("png", "pdf"):
+        paths[ext] = out / f"disturbance_study.{ext}"
+        fig.savefig(paths[ext], dpi=130)
+    return paths
+
+
+# ==============================================================================================
+# command line
+# ==============================================================================================
+
+
+def add_certify_parser(subparsers) -> argparse.ArgumentParser:
+    """Add ``twinlift certify SCENARIO.toml | --preset NAME [--search] [--json FILE]
+    [--domain psi_r,psi_q,e_x,e_v,e_w]`` to an argparse ``subparsers`` object."""
+    p = subparsers.add_parser(
+        "certify", help="Theorem 4.1 certificate for a scenario's gains (and a gain search)",
+        description="Simulate the scenario, measure the domain its trajectory visits and "
+                    "evaluate the Lyapunov certificate of Theorem 4.1 (equations.md §7) there, "
+                    "on the largest certifiable scaling of it, and on a given domain.")
+    p.add_argument("scenario", nargs="?", type=Path, help="scenario TOML file")
+    p.add_argument("--preset", help="use a preset instead of a file")
+    p.add_argument("--search", action="store_true",
+                   help="search gains and constants that certify the largest domain")
+    p.add_argument("--json", type=Path, default=None, help="write the full report as JSON")
+    p.add_argument("--domain", default=None, metavar="psi_r,psi_q,e_x,e_v,e_w",
+                   help="a domain to certify: Psi bounds for the rod and the cables (in [0,1)), "
+                        "|e_x| (m), |e_v| (m/s), |e_w| (rad/s)")
+    return p
+
+
+def add_disturb_parser(subparsers) -> argparse.ArgumentParser:
+    """Add ``twinlift disturb SCENARIO.toml | --preset NAME --levels LIST [--out DIR]
+    [--channels cables|rod_force|rod_torque|all] [--tail F]``."""
+    p = subparsers.add_parser(
+        "disturb", help="ultimate error under bounded disturbances vs the Theorem 6.1 bound",
+        description="Simulate the scenario with |disturbance| <= each level (N) on the chosen "
+                    "channels and compare the ultimate error with the bound of Theorem 6.1.")
+    p.add_argument("scenario", nargs="?", type=Path, help="scenario TOML file")
+    p.add_argument("--preset", help="use a preset instead of a file")
+    p.add_argument("--levels", required=True, help="comma-separated disturbance bounds, N")
+    p.add_argument("--channels", default="cables", choices=sorted(STUDY_CHANNELS))
+    p.add_argument("--tail", type=float, default=0.25,
+                   help="fraction of the run over which the ultimate error is measured")
+    p.add_argument("--out", type=Path, default=Path("out/disturb"), help="output folder")
+    return p
+
+
+def cmd_disturb(args) -> int:
+    """Run ``twinlift disturb``: 0 when the study was written, 2 on bad input, 1 if a run
+    stopped."""
+    try:
+        if (args.scenario is None) == (args.preset is None):
+            raise ScenarioError("give either a scenario file or --preset NAME (exactly one)",
+                                field="scenario")
+        scenario = (load_scenario(args.scenario) if args.scenario is not None
+                    else Scenario.preset(args.preset))
+        try:
+            levels = [float(v) for v in str(args.levels).split(",")]
+        except ValueError:
+            raise ScenarioError(f"levels = {args.levels!r}: expected comma-separated numbers (N)",
+                                field="levels") from None
+        study = disturbance_study(scenario, levels, args.channels, tail=args.tail)
+    except ScenarioError as exc:
+        print(f"twinlift: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    paths = write_disturbance_study(study, args.out)
+    print(f"disturb: {study['scenario']!r}, channels {', '.join(study['channels'])}")
+    print("  level (N)   ultimate |z|   bound      bound/measured")
+    for r in study["levels"]:
+        bound = r.get("bound_z")
+        cons = r.get("conservativeness")
+        print(f"  {r['level']:<10.4g}  {r.get('ultimate_z') or float('nan'):<13.4g}  "
+              f"{bound if bound is not None else float('nan'):<9.4g}  "
+              f"{cons if cons is not None else float('nan'):.3g}")
+    if study["slope"] is not None:
+        print(f"  log-log slope of the ultimate error: {study['slope']:.3f}")
+    print(f"  {paths['json']} and the figure in {args.out}/")
+    if any(r["status"] != "completed" for r in study["levels"]):
+        print("twinlift: a disturbed simulation stopped", file=sys.stderr)
+        return EXIT_FAILED_RUN
+    return EXIT_OK
+
+
+def cmd_certify(args) -> int:
+    """Run ``twinlift certify``: 0 when the report was produced (certified or not), 2 on bad
+    input (one line), 1 when the scenario's simulation stopped (the report is still written)."""
+    try:
+        if (args.scenario is None) == (args.preset is None):
+            raise ScenarioError("give either a scenario file or --preset NAME (exactly one)",
+                                field="scenario")
+        scenario = (load_scenario(args.scenario) if args.scenario is not None
+                    else Scenario.preset(args.preset))
+        domain = Domain.parse(args.domain) if args.domain is not None else None
+        report = certify(scenario, domain=domain, search=bool(args.search))
+    except ScenarioError as exc:
+        print(f"twinlift: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    print(report.summary_text())
+    if args.json is not None:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(report.as_dict(), indent=2) + "\n")
+        print(f"report written to {args.json}")
+    if report.status != "completed":
+        print(f"twinlift: simulation stopped: {report.failure}", file=sys.stderr)
+        return EXIT_FAILED_RUN
+    return EXIT_OK
+
+
+__all__ = ["STUDY_CHANNELS", "CertificateReport", "SearchReport", "add_certify_parser",
+           "add_disturb_parser", "certify", "cmd_certify", "cmd_disturb", "disturbance_study",
+           "initial_lyapunov", "shrink_initial_errors", "write_disturbance_study"]
