@@ -106,8 +106,10 @@ def test_derived(case):
     from twinlift.params import PhysicalParams
 
     p = case["inputs"]["parameters"]
+    # J_Q is left out: the random cases' J_Q need not be a physical rigid-body inertia (the
+    # scenario validator demands the triangle inequality), and it plays no part here
     params = PhysicalParams(m_Q=p["m_Q"], m_r=p["m_r"], L_r=p["L_r"], L_c=p["L_c"], J_r=p["J_r"],
-                            g=p["g"], J_Q=tuple(tuple(r) for r in p["J_Q"]))
+                            g=p["g"])
     derived = case["derived"]
     _check(params.j_r, derived["j_r"], TOL["rtol_algebraic"], "derived.j_r")
     _check(2 * params.m_Q + params.m_r, derived["m_eff"], TOL["rtol_algebraic"], "derived.m_eff")
