@@ -14,6 +14,7 @@ from __future__ import annotations
 from typing import Annotated, Literal
 
 import numpy as np
+from numba import njit
 from pydantic import Field, model_validator
 
 from twinlift.params import Direction, Frozen, Real, Vec3
@@ -23,20 +24,39 @@ from twinlift.params import Direction, Frozen, Real, Vec3
 # --------------------------------------------------------------------------------------------
 
 
-def _sine_derivatives(amplitude, omega, phase, t, order, out=None):
-    """Derivatives 0..order of ``A sin(ω t + φ)`` (arrays broadcast over the last axis).
+@njit(cache=True)
+def _accumulate_sines(amplitude, omega, phase, t, out):
+    """``out[i, k, a] += d^k/dt^k A_a sin(ω_a t_i + φ_a)`` for k < out.shape[1] (compiled loop).
 
     The k-th derivative is ``A ω^k sin(ω t + φ + kπ/2)``; the quarter-turn shifts are applied by
-    cycling through (sin, cos, −sin, −cos) so that no rounding is added. Accumulates into
-    ``out`` (n, order+1, m) when given, else returns a new array.
+    cycling through (sin, cos, −sin, −cos) so that no rounding is added.
     """
-    arg = omega * t[:, None] + phase
-    sin_arg, cos_arg = np.sin(arg), np.cos(arg)
+    n_orders = out.shape[1]
+    for a in range(amplitude.size):
+        if amplitude[a] == 0.0:
+            continue
+        for i in range(t.size):
+            arg = omega[a] * t[i] + phase[a]
+            s = np.sin(arg)
+            c = np.cos(arg)
+            coefficient = amplitude[a]
+            for k in range(n_orders):
+                sign = 1.0 if k % 4 < 2 else -1.0
+                out[i, k, a] += sign * coefficient * (s if k % 2 == 0 else c)
+                coefficient *= omega[a]
+
+
+def _sine_derivatives(amplitude, omega, phase, t, order, out=None):
+    """Derivatives 0..order of ``A sin(ω t + φ)`` per component: (n, order+1, m).
+
+    ``amplitude``, ``omega``, ``phase``: (m,); ``t``: (n,). Accumulates into ``out`` when given.
+    """
+    amplitude, omega, phase = (np.ascontiguousarray(v, dtype=float) for v in
+                               (amplitude, omega, phase))
+    t = np.ascontiguousarray(t, dtype=float)
     if out is None:
-        out = np.zeros((t.size, order + 1, arg.shape[1]))
-    for k in range(order + 1):
-        coefficient = amplitude * omega**k * (1.0 if k % 4 < 2 else -1.0)
-        out[:, k] += coefficient * (sin_arg if k % 2 == 0 else cos_arg)
+        out = np.zeros((t.size, order + 1, amplitude.size))
+    _accumulate_sines(amplitude, omega, phase, t, out)
     return out
 
 
