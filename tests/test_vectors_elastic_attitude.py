@@ -426,3 +426,19 @@ def test_tracking_with_backward_rates_matches_exact_rates():
     assert exact < 0.3
     assert abs(backward - exact) < 0.02 * exact
     assert zero > 50 * backward
+
+
+@pytest.mark.parametrize("rotvec", [(np.pi, 0.0, 0.0), (0.0, np.pi, 0.0), (0.0, 0.0, np.pi),
+                                    (np.pi / np.sqrt(2), -np.pi / np.sqrt(2), 0.0)])
+def test_relative_rotation_vector_at_half_turn(rotvec):
+    """At θ = π the skew part vanishes; the axis comes from the symmetric part (no 0/0)."""
+    from scipy.spatial.transform import Rotation
+
+    from twinlift.control.attitude import relative_rotation_vector
+
+    A = Rotation.from_rotvec([0.2, -0.1, 0.4]).as_matrix()
+    B = A @ Rotation.from_rotvec(rotvec).as_matrix()
+    phi = np.array(relative_rotation_vector(A, B))
+    assert np.linalg.norm(phi) == pytest.approx(np.pi, abs=1e-7)
+    # exp(±phi) is the same half turn: A exp(hat phi) = B
+    np.testing.assert_allclose(A @ Rotation.from_rotvec(phi).as_matrix(), B, atol=1e-7)

@@ -203,6 +203,8 @@ COMMANDS = {"reproduce": cmd_reproduce, "run": cmd_run, "scenario": cmd_scenario
 EXTENSIONS = [
     ("twinlift.analysis.certify", "add_certify_parser", "certify", "cmd_certify"),
     ("twinlift.analysis.certify", "add_disturb_parser", "disturb", "cmd_disturb"),
+    ("twinlift.analysis.perturbation", "add_perturbation_parser", "perturbation",
+     "cmd_perturbation"),
     ("twinlift.viz.cli_view", "add_view_parser", "view", "cmd_view"),
     ("twinlift.viz.cli_view", "add_export_parser", "export", "cmd_export"),
 ]

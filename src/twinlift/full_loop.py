@@ -461,6 +461,8 @@ def initial_full_state(sc, prep) -> np.ndarray:
         L_c = sc.params.L_c
         if sc.cable.start == "static":
             T = solve_tensions(x0, terms.C1.u, terms.C2.u, prep.params)
+            if sc.cable.tension_only:  # a unilateral cable cannot start compressed
+                T = (max(T[0], 0.0), max(T[1], 0.0))
             lengths = (L_c + T[0] / k, L_c + T[1] / k)
         else:
             lengths = (L_c, L_c)

@@ -152,11 +152,12 @@ def deviations(elastic_state: np.ndarray, reduced_state: np.ndarray,
     }
 
 
-def differences(fine_state: np.ndarray, coarse_state: np.ndarray) -> dict[str, float]:
-    """Max differences (``QUANTITIES`` keys) between a run at step ``dt`` (every other sample)
-    and the same run at ``2 dt``: the convergence check in dt. RK4's error at ``dt`` is then
-    about 1/15 of this."""
-    fine = np.asarray(fine_state)[::2]
+def differences(fine_state: np.ndarray, coarse_state: np.ndarray,
+                stride: int = 2) -> dict[str, float]:
+    """Max differences (``QUANTITIES`` keys) between a run at step ``dt`` (every ``stride``-th
+    sample) and the same run at ``stride·dt``: the convergence check in dt. For RK4 and
+    ``stride = 2`` the error at ``dt`` is about 1/15 of this."""
+    fine = np.asarray(fine_state)[::stride]
     coarse = np.asarray(coarse_state)
     n = min(len(fine), len(coarse))
     if n == 0:
@@ -227,8 +228,12 @@ def run_perturbation_study(eps_list: Sequence[float] = DEFAULT_EPS, kbar: float 
         elastic vs reduced, attitude layer off.
     duration : float
         Horizon (s).
-    integrator : {"rk4", "rk4-zoh", "euler"}
-        For both models. Euler is O(dt) and needs far smaller steps; ``rk4`` is the default.
+    integrator : {"rk4", "rk4-zoh", "euler", "radau", "lsoda"}
+        For both models with the fixed-step methods (Euler is O(dt) and needs far smaller
+        steps; ``rk4`` is the default). With the adaptive SciPy methods only the elastic runs use
+        them (recorded every ``dt_reference``, tolerances of the base scenario's solver) and the
+        reduced run uses ``rk4``; ``dt_rule`` is then unused and the dt check becomes a re-run
+        with the tolerances divided by 100.
     dt_rule : float or callable
         κ of ``dt ≤ κ ε/s_max`` (see the module docstring), or ``f(eps, k, c) -> dt_max`` (s).
     dt_reference : float
@@ -261,13 +266,16 @@ def run_perturbation_study(eps_list: Sequence[float] = DEFAULT_EPS, kbar: float 
     started = time.perf_counter()
 
     base = base_scenario if base_scenario is not None else default_base_scenario()
-    common = {"attitude.enabled": False, "solver.integrator": integrator,
-              "solver.duration": float(duration), "solver.dt": min(dt_reference, float(duration))}
-    reduced_sc = base.replace({**common, "model": "reduced"})
+    adaptive = integrator in ("radau", "lsoda")
+    common = {"attitude.enabled": False, "solver.duration": float(duration),
+              "solver.dt": min(dt_reference, float(duration))}
+    reduced_sc = base.replace({**common, "model": "reduced",
+                               "solver.integrator": "rk4" if adaptive else integrator})
     cable = {"kbar": float(kbar), "start": start, "tension_only": False}
     if cbar is not None:
         cable["cbar"] = float(cbar)
-    elastic_base = base.replace({**common, "model": "elastic", "cable": cable})
+    elastic_base = base.replace({**common, "model": "elastic", "cable": cable,
+                                 "solver.integrator": integrator})
     params = elastic_base.params.to_array()
     m_Q = elastic_base.params.m_Q
     cbar_used = float(cbar) if cbar is not None else 2.0 * math.sqrt(kbar * m_Q)
@@ -298,7 +306,9 @@ def run_perturbation_study(eps_list: Sequence[float] = DEFAULT_EPS, kbar: float 
     for eps in eps_values:
         sc = elastic_base.replace({"cable.eps": eps})
         k, c = sc.cable.stiffness_and_damping(m_Q)
-        if callable(dt_rule):
+        if adaptive:
+            dt_max = dt_ref  # the recording interval; the step is adaptive
+        elif callable(dt_rule):
             dt_max = float(dt_rule(eps, k, c))
         else:
             dt_max = float(dt_rule) * eps / s_max
@@ -314,23 +324,31 @@ def run_perturbation_study(eps_list: Sequence[float] = DEFAULT_EPS, kbar: float 
             "eps": eps, "k": k, "c": c, "dt": dt, "steps_per_reduced_step": m,
             "n_steps": int(elastic.t.size - 1), "status": elastic.status,
             "failure": elastic.failure_message() or None, "wall_time_s": wall,
-            "h_lambda_max_bound": dt * s_max / eps,
+            "h_lambda_max_bound": None if adaptive else dt * s_max / eps,
             "lambda_max_initial": None if layer is None else layer["lambda_max"] / eps,
             "min_tension": float(elastic.tensions.min()) if elastic.t.size else None,
             "negative_tension_events": sum(e.kind == "tension_negative" for e in elastic.events),
             **{f"max_{key}": value for key, value in dev.items()},
         }
-        if check_dt and 2.0 * dt <= duration:
+        if check_dt and (adaptive or 2.0 * dt <= duration):
             t0 = time.perf_counter()
-            coarse, _ = _quiet_simulate(sc, dt=2.0 * dt)
+            if adaptive:
+                tight = sc.replace({"solver.rtol": sc.solver.rtol / 100.0,
+                                    "solver.atol": sc.solver.atol / 100.0})
+                other, _ = _quiet_simulate(tight)
+                diff = differences(other.state, elastic.state, 1)
+                check: dict[str, Any] = {"rtol": tight.solver.rtol, "atol": tight.solver.atol}
+            else:
+                other, _ = _quiet_simulate(sc, dt=2.0 * dt)
+                diff = differences(elastic.state, other.state)
+                check = {"dt": 2.0 * dt}
             record["wall_time_s"] += time.perf_counter() - t0
-            diff = differences(elastic.state, coarse.state)
             ratios = [diff[key] / dev[key] for key in QUANTITIES if dev[key] > 0]
             record["dt_check"] = {
-                "dt": 2.0 * dt, "status": coarse.status, "difference": diff,
+                **check, "status": other.status, "difference": diff,
                 "relative_to_deviation": float(max(ratios)) if ratios else None,
             }
-            del coarse
+            del other
         del elastic
         runs.append(record)
         say(f"eps = {eps:<8.4g} dt = {dt:.3g} s  {record['status']}  |dx_r| = "
@@ -345,6 +363,7 @@ def run_perturbation_study(eps_list: Sequence[float] = DEFAULT_EPS, kbar: float 
         "scenario": base.name,
         "kbar": float(kbar), "cbar": cbar_used, "start": start, "duration": float(duration),
         "integrator": integrator,
+        "adaptive": adaptive,
         "dt_rule": {"kappa": None if callable(dt_rule) else float(dt_rule),
                     "a_max_bound": a_max_bound(params), "s_max": s_max,
                     "rule": "dt <= kappa eps / s_max, rounded down to dt_reference / integer",

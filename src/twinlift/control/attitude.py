@@ -93,6 +93,19 @@ def relative_rotation_vector(A, B):
     if theta < 1e-4:
         t2 = theta * theta
         return scale(1.0 + t2 / 6.0 + 7.0 * t2 * t2 / 360.0, s)
+    if sin_theta < 1e-9:
+        # θ = π: the skew part vanishes; the axis is the unit column of (AᵀB + I)/2 of largest
+        # norm (its sign is arbitrary at exactly π)
+        best = 0
+        diagonal = (m00, m11, m22)
+        for i in range(1, 3):
+            if diagonal[i] > diagonal[best]:
+                best = i
+        col = (dot(column(A, 0), column(B, best)), dot(column(A, 1), column(B, best)),
+               dot(column(A, 2), column(B, best)))
+        col = (col[0] + (1.0 if best == 0 else 0.0), col[1] + (1.0 if best == 1 else 0.0),
+               col[2] + (1.0 if best == 2 else 0.0))
+        return scale(theta, unit(col))
     return scale(theta / sin_theta, s)
 
 
