@@ -122,6 +122,34 @@ def simulate_rows(numbers: dict, args: argparse.Namespace, n_steps: int) -> list
     ]
 
 
+def full_model_rows(numbers: dict, tl) -> list[tuple[str, str]]:
+    """Steps per second of the elastic and full models, and the perturbation study's wall time."""
+    full = tl.Scenario.preset("paper-full")
+    variants = {
+        "elastic, rk4 (paper-full without attitude)": full.replace({"attitude.enabled": False}),
+        "reduced + attitude layer, rk4": full.replace({"model": "reduced"}),
+        "paper-full (elastic + attitude), rk4": full,
+    }
+    rows = []
+    for label, scenario in variants.items():
+        tl.simulate(scenario, duration=0.1)  # warm-up: compile this combination
+        seconds, result = best_time(lambda sc=scenario: tl.simulate(sc), 3)
+        rate = (result.t.size - 1) / seconds
+        key = label.split(",")[0].replace(" ", "_")
+        numbers[f"steps_per_s_{key}"] = rate
+        rows.append((f"{label} [steps/s]", f"{rate:,.0f}"))
+    from twinlift.analysis.perturbation import run_perturbation_study
+
+    started = time.perf_counter()
+    study = run_perturbation_study([0.1, 0.05, 0.025, 0.0125], kbar=4.0, cbar=None,
+                                   start="static")
+    numbers["perturbation_study_s"] = time.perf_counter() - started
+    rows.append(("perturbation study, 4 eps, T = 20 s [s]",
+                 f"{numbers['perturbation_study_s']:.1f}"))
+    rows.append(("  fitted slope, rod position", f"{study['slope_position']:.2f}"))
+    return rows
+
+
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="skip the 'twinlift reproduce' timing")
@@ -161,6 +189,7 @@ def main(argv: list[str] | None = None) -> int:
     numbers["max_relative_state_deviation"] = state_deviation(result, baseline)
 
     print_table(simulate_rows(numbers, args, n_steps))
+    print_table(full_model_rows(numbers, tl))
 
     status = 0
     if not args.quick:
