@@ -135,7 +135,7 @@ def cmd_reproduce(args) -> int:
     status = EXIT_OK
     for preset in ("paper", "paper-physical"):
         scenario = Scenario.preset(preset)
-        result, notes = _simulate_quietly(scenario)
+        result, notes = _simulate_quietly(scenario, progress=False if args.quiet else None)
         if not args.quiet:
             for note in notes:
                 print(f"[{preset}] note: {note}")
@@ -158,7 +158,8 @@ def cmd_run(args) -> int:
     scenario = load_scenario(args.scenario) if args.scenario else Scenario.preset(args.preset)
     overrides = {k: getattr(args, k) for k in ("integrator", "dt", "duration", "feedforward")
                  if getattr(args, k) is not None}
-    result, notes = _simulate_quietly(scenario, **overrides)
+    result, notes = _simulate_quietly(scenario, progress=False if args.quiet else None,
+                                      **overrides)
     if not args.quiet:
         for note in notes:
             print(f"note: {note}")
