@@ -25,7 +25,7 @@ def _value(v: Any) -> str:
             raise ValueError(f"cannot write a non-finite number to TOML: {v}")
         return repr(v)
     if isinstance(v, str):
-        return json.dumps(v, ensure_ascii=False)
+        return json.dumps(v, ensure_ascii=False).replace("\x7f", "\\u007f")  # TOML forbids raw DEL
     if isinstance(v, list | tuple):
         return "[" + ", ".join(_value(x) for x in v) + "]"
     raise TypeError(f"unsupported TOML value: {v!r}")

@@ -8,6 +8,7 @@ allowed).
 from __future__ import annotations
 
 import argparse
+import signal
 import importlib
 import json
 import sys
@@ -108,13 +109,18 @@ def _final_error_table(summaries: dict[str, dict]) -> str:
     names = list(summaries)
     width = max(12, *(len(n) for n in names))
     lines = ["final errors at t = T" + "".join(f"  {n:>{width}}" for n in names)]
+    def cell(value, spec):  # a run stopped before its first sample has no numbers
+        return f"  {'-':>{width}}" if value is None else f"  {value:>{width}{spec}}"
+
     for key in ERROR_NAMES:
         lines.append(f"  |{key}|".ljust(21) + "".join(
-            f"  {summaries[n]['final'][key]:>{width}.3e}" for n in names))
+            cell(summaries[n]["final"][key], ".3e") for n in names))
     lines.append("  min tension (N)".ljust(21) + "".join(
-        f"  {min(summaries[n]['tension_min']):>{width}.3f}" for n in names))
+        cell(None if None in summaries[n]["tension_min"] else min(summaries[n]["tension_min"]),
+             ".3f") for n in names))
     lines.append("  peak |u| (N)".ljust(21) + "".join(
-        f"  {max(summaries[n]['u_peak']):>{width}.3f}" for n in names))
+        cell(None if None in summaries[n]["u_peak"] else max(summaries[n]["u_peak"]), ".3f")
+        for n in names))
     return "\n".join(lines)
 
 
@@ -152,6 +158,15 @@ def cmd_reproduce(args) -> int:
 def cmd_run(args) -> int:
     from twinlift.scenario import Scenario, load_scenario
 
+    terminated = {"signum": signal.SIGINT}
+
+    def on_sigterm(signum, frame):
+        terminated["signum"] = signum
+        raise KeyboardInterrupt
+
+    if hasattr(signal, "SIGTERM"):  # a scheduler's time limit, `kill`: save like Ctrl-C
+        signal.signal(signal.SIGTERM, on_sigterm)
+
     if (args.scenario is None) == (args.preset is None):
         raise ScenarioError("give either a scenario file or --preset NAME (exactly one)",
                             field="scenario")
@@ -172,7 +187,7 @@ def cmd_run(args) -> int:
     if result.status == "interrupted":
         print(f"twinlift: interrupted at t = {result.t[-1] if result.t.size else 0.0:.6g} s "
               f"(partial result saved in {out})", file=sys.stderr)
-        return EXIT_INTERRUPTED
+        return 128 + int(terminated["signum"])  # 130 after Ctrl-C, 143 after SIGTERM
     if not result.ok:
         print(f"twinlift: run stopped: {result.failure_message()} "
               f"(partial result saved in {out})", file=sys.stderr)
@@ -186,7 +201,10 @@ def cmd_scenario(args) -> int:
     from twinlift.scenario import PRESETS, Scenario, load_scenario
 
     if args.scenario_command == "show":
-        sys.stdout.write(Scenario.preset(args.preset).to_toml())
+        text = Scenario.preset(args.preset).to_toml()
+        sys.stdout.flush()
+        sys.stdout.buffer.write(text.encode("utf-8"))  # TOML is UTF-8 whatever the locale
+        sys.stdout.buffer.flush()
     elif args.scenario_command == "list":
         for name in sorted(PRESETS):
             print(f"{name:16s} {Scenario.preset(name).description}")

@@ -37,7 +37,8 @@ class DisturbanceChannel(Frozen):
     frequency: Real = Field(1.0, description="sinusoidal: angular frequency, rad/s")
     phase: Real = Field(0.0, description="sinusoidal: phase, rad")
     hold: PositiveReal = Field(0.5, description="random: hold time of each value, s")
-    seed: int = Field(0, ge=0, description="random: seed")
+    seed: int = Field(0, ge=0, le=2**63 - 1, strict=True,
+                      description="random: seed (an integer in [0, 2^63 - 1], TOML's range)")
 
     def sample(self, t: np.ndarray, channel: int = 0) -> np.ndarray:
         """Values at times ``t`` (n,): (n, 3), each of norm ≤ ``bound``."""
@@ -55,9 +56,10 @@ class DisturbanceChannel(Frozen):
             # the value of interval i depends only on the seed, the channel and i)
             interval = np.floor(t / self.hold + 1e-9).astype(np.int64)
             n_intervals = int(interval.max()) + 1 if t.size else 0
-            rng = np.random.default_rng([self.seed, channel])
-            gauss = rng.normal(size=(n_intervals, 3))
-            radius = self.bound * rng.uniform(size=n_intervals) ** (1.0 / 3.0)
+            # two streams, so that the first k values never depend on how many are drawn
+            gauss = np.random.default_rng([self.seed, channel, 0]).normal(size=(n_intervals, 3))
+            radius = self.bound * np.random.default_rng([self.seed, channel, 1]).uniform(
+                size=n_intervals) ** (1.0 / 3.0)
             values = gauss / np.linalg.norm(gauss, axis=1, keepdims=True) * radius[:, None]
             out[:] = values[interval]
         return out

@@ -38,6 +38,13 @@ EVENT_KINDS: dict[int, tuple[str, bool]] = {
     EV_CABLE_TAUT: ("cable_taut", False),
 }
 
+#: fatal[code], for the kernels (numba reads a global array as a constant)
+import numpy as _np  # noqa: E402
+
+EVENT_IS_FATAL = _np.zeros(max(EVENT_KINDS) + 1, dtype=_np.bool_)
+for _code, (_kind, _fatal) in EVENT_KINDS.items():
+    EVENT_IS_FATAL[_code] = _fatal
+
 #: what EV_NON_FINITE's index names
 NON_FINITE_QUANTITIES = ("state", "control u_j", "tension T_j", "error norm")
 
@@ -103,6 +110,8 @@ def decode_events(codes, steps, indices, values, n_events: int, dt: float) -> tu
     out = []
     for n in range(min(n_events, len(codes))):
         code, step, index, value = int(codes[n]), int(steps[n]), int(indices[n]), float(values[n])
+        if code == 0:  # a slot never written (events were dropped before it)
+            continue
         kind, fatal = EVENT_KINDS.get(code, (f"code_{code}", False))
         time = step * dt
         out.append(Event(kind, time, step, index, value, fatal, _message(code, time, index, value)))

@@ -7,6 +7,7 @@ per-cable values) gains of §4. Both convert to the flat arrays the kernels take
 
 from __future__ import annotations
 
+import math
 from typing import Annotated
 
 import numpy as np
@@ -22,13 +23,49 @@ Vec3 = tuple[Real, Real, Real]
 
 
 def _nonzero(v: tuple[float, float, float]) -> tuple[float, float, float]:
-    if float(np.linalg.norm(v)) == 0.0:
-        raise ValueError("a direction is required here: the vector must be nonzero")
+    length = math.sqrt(math.fsum(c * c for c in v))  # overflows to inf, underflows to 0
+    if length == 0.0:
+        raise ValueError("a direction is required here: the vector must be nonzero "
+                         "(its length is 0 in floating point)")
+    if not math.isfinite(length):
+        raise ValueError("a direction is required here: its length overflows to inf; give a "
+                         "vector of moderate size (it is normalised where it is used)")
     return v
 
 
 #: a nonzero 3-vector (a direction; normalised where it is used)
 Direction = Annotated[Vec3, AfterValidator(_nonzero)]
+
+
+def _unicode_text(v: str) -> str:
+    try:
+        v.encode("utf-8")
+    except UnicodeEncodeError as exc:
+        raise ValueError(f"not valid Unicode text: a lone surrogate {v[exc.start]!r} at index "
+                         f"{exc.start} cannot be written to a TOML (UTF-8) file") from None
+    return v
+
+
+#: free text that a TOML (UTF-8) file can hold
+Text = Annotated[str, AfterValidator(_unicode_text)]
+
+
+def _run_name(v: str) -> str:
+    v = _unicode_text(v)
+    why = "must be a plain folder name (it names the output folder out/<name>)"
+    if not v.strip():
+        raise ValueError(f"{why}: it is empty")
+    bad = [c for c in v if c in '/\\:*?"<>|' or ord(c) < 32 or ord(c) == 127]
+    if bad:
+        raise ValueError(f"{why}: {bad[0]!r} is not allowed (nor / \\ : * ? \" < > | or control "
+                         "characters)")
+    if v in (".", "..") or v != v.strip():
+        raise ValueError(f"{why}: not '.' or '..', and no leading or trailing spaces")
+    return v
+
+
+#: the name of a run: also the name of its output folder, so a plain file name
+RunName = Annotated[str, AfterValidator(_run_name)]
 
 
 class Frozen(BaseModel):
@@ -38,11 +75,25 @@ class Frozen(BaseModel):
 
 
 def _spd_matrix(m: tuple[Vec3, Vec3, Vec3]) -> tuple[Vec3, Vec3, Vec3]:
+    """An inertia matrix: symmetric, positive definite, principal moments of a rigid body."""
     a = np.array(m, dtype=float)
-    if not np.allclose(a, a.T, rtol=0.0, atol=1e-12 * max(1.0, np.abs(a).max())):
-        raise ValueError("must be symmetric")
-    if np.linalg.eigvalsh(a).min() <= 0.0:
-        raise ValueError("must be positive definite")
+    scale_ = float(np.abs(a).max())
+    if scale_ == 0.0:
+        raise ValueError("must be positive definite (got the zero matrix)")
+    asym = np.abs(a - a.T)
+    i, j = np.unravel_index(int(np.argmax(asym)), asym.shape)
+    if asym[i, j] > 1e-12 * scale_:
+        raise ValueError(f"must be symmetric: [{i}][{j}] = {float(a[i, j])!r} but [{j}][{i}] = "
+                         f"{float(a[j, i])!r}")
+    moments = np.linalg.eigvalsh(0.5 * (a + a.T))
+    if moments.min() <= 0.0:
+        raise ValueError(f"must be positive definite: its smallest eigenvalue is "
+                         f"{moments.min():.6g}")
+    # a rigid body's principal moments obey J1 + J2 >= J3 (MuJoCo checks the same); allow
+    # round-off, so that a flat plate (J1 + J2 = J3 exactly) passes
+    if moments[0] + moments[1] < moments[2] * (1.0 - 1e-9):
+        raise ValueError(f"principal moments {moments[0]:.6g}, {moments[1]:.6g}, {moments[2]:.6g} "
+                         "violate the triangle inequality J1 + J2 >= J3 of every rigid body")
     return m
 
 
@@ -63,8 +114,10 @@ class PhysicalParams(Frozen):
     L_c: PositiveReal = Field(description="cable rest length, m")
     J_r: PositiveReal | None = Field(None, description="rod inertia about its centre, kg m^2")
     J_Q: Annotated[tuple[Vec3, Vec3, Vec3], AfterValidator(_spd_matrix)] = Field(
-        PAPER_J_Q, description="quadrotor inertia (body frame), kg m^2, symmetric positive definite")
-    g: NonNegativeReal = Field(9.81, description="gravitational acceleration, m/s^2")
+        PAPER_J_Q, description="quadrotor inertia (body frame), kg m^2, symmetric positive definite"
+                               " (a rigid body: J1 + J2 >= J3)")
+    g: NonNegativeReal = Field(9.81, description="gravitational acceleration, m/s^2",
+                               json_schema_extra={"reason": "gravity is -g e3 by convention"})
 
     @property
     def rod_inertia(self) -> float:
@@ -86,17 +139,32 @@ class PhysicalParams(Frozen):
         return out
 
 
-class Gains(Frozen):
-    """Controller gains of ``equations.md`` §4 (per cable for ``k_qj, k_wj``); all must be > 0."""
+#: why every gain must be positive (appended to the error message of a gain <= 0)
+GAIN_REASON = ("to first order each error obeys e'' + k_w e' + k_q e = 0 (equations.md §4), "
+               "exponentially stable only for positive gains")
 
-    k_x: PositiveReal = Field(description="rod position gain, 1/s^2")
-    k_v: PositiveReal = Field(description="rod velocity gain, 1/s")
-    k_qr: PositiveReal = Field(description="rod attitude gain, 1/s^2")
-    k_wr: PositiveReal = Field(description="rod angular-velocity gain, 1/s")
-    k_q1: PositiveReal = Field(description="cable 1 direction gain, 1/s^2")
-    k_q2: PositiveReal = Field(description="cable 2 direction gain, 1/s^2")
-    k_w1: PositiveReal = Field(description="cable 1 angular-velocity gain, 1/s")
-    k_w2: PositiveReal = Field(description="cable 2 angular-velocity gain, 1/s")
+
+def _gain(description: str):
+    return Field(description=description, json_schema_extra={"reason": GAIN_REASON})
+
+
+class Gains(Frozen):
+    """Controller gains of ``equations.md`` §4 (per cable for ``k_qj, k_wj``); all must be > 0.
+
+    Positivity is the whole admissible range here: the closed-loop error of each subsystem is,
+    to first order, ``ë + k_w ė + k_q e = 0``, Hurwitz exactly when both gains are positive.
+    Conditions that a *certificate* needs on top (Theorem 4.1's constants, e.g. ``c < √k``) are
+    checked by ``twinlift certify``, not here: a scenario may be run without being certified.
+    """
+
+    k_x: PositiveReal = _gain("rod position gain, 1/s^2")
+    k_v: PositiveReal = _gain("rod velocity gain, 1/s")
+    k_qr: PositiveReal = _gain("rod attitude gain, 1/s^2")
+    k_wr: PositiveReal = _gain("rod angular-velocity gain, 1/s")
+    k_q1: PositiveReal = _gain("cable 1 direction gain, 1/s^2")
+    k_q2: PositiveReal = _gain("cable 2 direction gain, 1/s^2")
+    k_w1: PositiveReal = _gain("cable 1 angular-velocity gain, 1/s")
+    k_w2: PositiveReal = _gain("cable 2 angular-velocity gain, 1/s")
 
     def to_array(self) -> np.ndarray:
         """(8,) array in the kernel layout ``G_*``."""

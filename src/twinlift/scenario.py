@@ -25,7 +25,7 @@ import numpy as np
 from pydantic import Field, StrictBool, ValidationError, model_validator
 
 from twinlift._toml import dumps_model
-from twinlift.errors import ScenarioError, scenario_error_from
+from twinlift.errors import ScenarioError, malformed_toml, scenario_error_from
 from twinlift.layout import FEEDFORWARD_MODES, INTEGRATORS, STATE_FIELDS, STATE_SIZE
 from twinlift.disturbances import Disturbance
 from twinlift.params import (
@@ -35,9 +35,12 @@ from twinlift.params import (
     NonNegativeReal,
     PhysicalParams,
     PositiveReal,
+    RunName,
+    Text,
     Vec3,
 )
 from twinlift.reference import ConstantAttitude, LissajousPosition, Reference
+from twinlift.sampling import SweepSpec
 
 
 class InitialState(Frozen):
@@ -77,6 +80,10 @@ class ControllerOptions(Frozen):
         return FEEDFORWARD_MODES[self.feedforward]
 
 
+#: the most steps one run may take (a run keeps ~1 kB per step: states, inputs, sampled reference)
+MAX_STEPS = 10**8
+
+
 class SolverOptions(Frozen):
     """Time integration: method, step, horizon, and the divergence guard."""
 
@@ -96,6 +103,11 @@ class SolverOptions(Frozen):
     def _step_fits_horizon(self):
         if self.dt > self.duration:
             raise ValueError(f"dt = {self.dt} must not exceed duration = {self.duration}")
+        steps = self.duration / self.dt
+        if steps > MAX_STEPS:
+            raise ValueError(f"dt = {self.dt} gives duration/dt = {steps:.3g} steps, more than "
+                             f"the {MAX_STEPS:.0e} a run may hold (each step keeps about 1 kB); "
+                             "increase dt or shorten duration")
         return self
 
     @property
@@ -181,8 +193,8 @@ class AttitudeOptions(Frozen):
 class Scenario(Frozen):
     """Everything that defines one closed-loop simulation. Immutable; use :meth:`replace`."""
 
-    name: str = "custom"
-    description: str = ""
+    name: RunName = "custom"
+    description: Text = ""
     model: Literal["reduced", "elastic"] = Field(
         "reduced", description="plant: reduced (taut cables, §3) or elastic (§2)")
     params: PhysicalParams
@@ -194,6 +206,21 @@ class Scenario(Frozen):
     controller: ControllerOptions = ControllerOptions()
     disturbance: Disturbance = Disturbance()
     solver: SolverOptions = SolverOptions()
+    sweep: SweepSpec | None = None
+
+    @model_validator(mode="after")
+    def _options_fit_together(self):
+        for channel in ("rod_force", "rod_torque", "cable_1", "cable_2"):
+            hold = getattr(self.disturbance, channel).hold
+            if getattr(self.disturbance, channel).kind == "random" and hold < 0.5 * self.solver.dt:
+                raise ValueError(f"disturbance.{channel}.hold = {hold!r} is shorter than half a "
+                                 f"step (solver.dt/2 = {0.5 * self.solver.dt!r}): the integrator "
+                                 "would skip most of its values; use hold >= dt/2")
+        if self.attitude.enabled and self.solver.integrator in ("radau", "lsoda"):
+            raise ValueError(f"solver.integrator = {self.solver.integrator!r} does not support "
+                             "the attitude layer (its desired rates are backward differences of "
+                             "samples); use rk4, or attitude.enabled = false")
+        return self
 
     # ---------------------------------------------------------------- construction
     @classmethod
@@ -245,7 +272,7 @@ class Scenario(Frozen):
 
     def save(self, path: str | Path) -> Path:
         path = Path(path)
-        path.write_text(self.to_toml())
+        path.write_text(self.to_toml(), encoding="utf-8")
         return path
 
     # ---------------------------------------------------------------- kernel inputs
@@ -259,7 +286,7 @@ def scenario_from_toml(text: str, source: str = "<string>") -> Scenario:
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{source}: malformed TOML: {exc}", field="<toml>") from None
+        raise malformed_toml(source, text, exc) from None
     return Scenario.from_dict(data)
 
 
@@ -267,7 +294,11 @@ def load_scenario(path: str | Path) -> Scenario:
     """Read a scenario TOML file."""
     path = Path(path)
     try:
-        text = path.read_text()
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(f"{path}: not UTF-8 text (a TOML file must be UTF-8): byte "
+                            f"{exc.object[exc.start]:#04x} at offset {exc.start}",
+                            field="<file>") from None
     except OSError as exc:
         raise ScenarioError(f"{path}: cannot read scenario file: {exc.strerror}",
                             field="<file>") from None

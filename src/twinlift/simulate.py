@@ -24,6 +24,7 @@ from twinlift.events import (
     EV_TENSION_RESTORED,
     EV_TOO_CLOSE,
     MAX_EVENTS,
+    EVENT_IS_FATAL,
     decode_events,
     new_event_arrays,
 )
@@ -59,11 +60,17 @@ PROGRESS_AFTER = 2.0
 @njit(cache=True)
 def _push_event(events_code, events_step, events_index, events_value, n_events, code, step,
                 index, value):
-    if n_events < events_code.size:
-        events_code[n_events] = code
-        events_step[n_events] = step
-        events_index[n_events] = index
-        events_value[n_events] = value
+    """Store event ``n_events``; the last slot is kept for a fatal event (never dropped)."""
+    last = events_code.size - 1
+    slot = n_events
+    if n_events >= last:
+        if not EVENT_IS_FATAL[code]:
+            return n_events + 1  # dropped (counted)
+        slot = last
+    events_code[slot] = code
+    events_step[slot] = step
+    events_index[slot] = index
+    events_value[slot] = value
     return n_events + 1
 
 
@@ -361,9 +368,10 @@ def _simulate_reduced(sc: Scenario, prep: Prepared, progress: bool | None) -> Re
         tensions=tensions[:n_samples],
         error_array=errors[:n_samples],
         reference_array=prep.reference_at_samples(n_samples),
-        events=decode_events(ev_code, ev_step, ev_index, ev_value, n_events, solver.dt),
+        events=(events := decode_events(ev_code, ev_step, ev_index, ev_value, n_events,
+                                        solver.dt)),
         status=STATUS_NAMES[status_code],
-        events_dropped=max(0, n_events - MAX_EVENTS),
+        events_dropped=n_events - len(events),
     )
 
 

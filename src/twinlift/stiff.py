@@ -24,15 +24,25 @@ from twinlift.events import (
     EV_CABLE_FORCE_SINGULAR,
     EV_CABLE_SLACK,
     EV_CABLE_TAUT,
+    EV_DIVERGED,
     EV_NON_FINITE,
     EV_TENSION_NEGATIVE,
     EV_TENSION_RESTORED,
+    EV_TOO_CLOSE,
+    Event,
     decode_events,
     new_event_arrays,
 )
-from twinlift.full_loop import control, initial_full_state, plant_rhs, retract_full
+from twinlift.full_loop import _separation, control, initial_full_state, plant_rhs, retract_full
 from twinlift.layout import ERROR_SIZE, FULL_SIZE, MODELS, STATE_SIZE
-from twinlift.simulate import STATUS_COMPLETED, STATUS_NAMES, STATUS_STOPPED, _push_event
+from twinlift.simulate import (
+    CHUNK,
+    STATUS_COMPLETED,
+    STATUS_INTERRUPTED,
+    STATUS_NAMES,
+    STATUS_STOPPED,
+    _push_event,
+)
 
 _NO_ATTITUDE = np.zeros(8)
 _NO_J_Q = np.eye(3)
@@ -56,11 +66,14 @@ def closed_loop_derivative(model, X, xd_row, qd_row, dist_row, p_ctrl, p_plant, 
 
 @njit(cache=True)
 def record_samples(model, Xs, xd, qd, dist, p_ctrl, p_plant, gains, ff_mode, k, c, tension_only,
-                   min_cable_force, states, plant_states, inputs, tensions, errors, cables_out,
-                   events_code, events_step, events_index, events_value):
+                   min_cable_force, divergence_limit, min_separation, states, plant_states,
+                   inputs, tensions, errors, cables_out, events_code, events_step, events_index,
+                   events_value):
     """Controller outputs, tensions and errors at given states ``Xs`` (n, 48); events.
 
-    Returns ``(n_valid, n_events, status)``: rows after a fatal event are not filled.
+    The same guards as the fixed-step loops: singular cable force, non-finite values,
+    divergence and minimum separation stop the record at that sample (a diverged or too-close
+    sample is kept, as there). Returns ``(n_valid, n_events, status)``.
     """
     xm = np.empty(STATE_SIZE)
     cables = np.empty((2, 2))
@@ -113,6 +126,20 @@ def record_samples(model, Xs, xd, qd, dist, p_ctrl, p_plant, gains, ff_mode, k, 
                     code = EV_TENSION_NEGATIVE if now else EV_TENSION_RESTORED
                 n_events = _push_event(events_code, events_step, events_index, events_value,
                                        n_events, code, i, j + 1, T)
+        worst = 0
+        for n in range(ERROR_SIZE):
+            if err[n] > err[worst]:
+                worst = n
+        if err[worst] > divergence_limit:
+            n_events = _push_event(events_code, events_step, events_index, events_value,
+                                   n_events, EV_DIVERGED, i, worst, err[worst])
+            return i + 1, n_events, STATUS_STOPPED
+        if min_separation > 0.0:
+            separation = _separation(model, X, xm, p_plant)
+            if separation < min_separation:
+                n_events = _push_event(events_code, events_step, events_index, events_value,
+                                       n_events, EV_TOO_CLOSE, i, 0, separation)
+                return i + 1, n_events, STATUS_STOPPED
     return Xs.shape[0], n_events, STATUS_COMPLETED
 
 
@@ -152,13 +179,29 @@ def simulate_stiff(sc, prep, progress=None):
         return dX[plant].copy()
 
     method = {"radau": "Radau", "lsoda": "LSODA"}[solver.integrator]
+    # integrate segment by segment (CHUNK samples each): Ctrl-C keeps the finished segments
+    segments = []
+    status_code = STATUS_COMPLETED
+    failure = None
+    y0 = X0[plant]
+    start = 0
     try:
-        sol = solve_ivp(fun, (0.0, prep.t[-1]), X0[plant], method=method, t_eval=prep.t,
-                        rtol=solver.rtol, atol=solver.atol)
-        status_code = STATUS_COMPLETED if sol.success else STATUS_STOPPED
-        Y = sol.y.T
+        while start < prep.t.size - 1:
+            stop = min(prep.t.size - 1, start + CHUNK)
+            t_eval = prep.t[start:stop + 1]
+            sol = solve_ivp(fun, (t_eval[0], t_eval[-1]), y0, method=method, t_eval=t_eval,
+                            rtol=solver.rtol, atol=solver.atol)
+            if not sol.success:
+                status_code = STATUS_STOPPED
+                failure = (start + sol.y.shape[1], sol.message)
+                segments.append(sol.y.T if not segments else sol.y.T[1:])
+                break
+            segments.append(sol.y.T if not segments else sol.y.T[1:])
+            y0 = sol.y[:, -1]
+            start = stop
     except KeyboardInterrupt:
-        status_code, Y = 2, np.empty((0, STATE_SIZE))
+        status_code = STATUS_INTERRUPTED
+    Y = np.concatenate(segments) if segments else np.empty((0, STATE_SIZE))
     n = Y.shape[0]
     Xs = np.zeros((n, FULL_SIZE))
     Xs[:, plant] = Y
@@ -177,15 +220,21 @@ def simulate_stiff(sc, prep, progress=None):
     events = new_event_arrays()
     n_valid, n_events, record_status = record_samples(
         model, Xs, xd, qd, dist, prep.params, prep.params, prep.gains, ff, k, c, tension_only,
-        sc.controller.min_cable_force, states, plant_states, inputs, tensions, errors, cables,
-        *events)
+        sc.controller.min_cable_force, solver.divergence_limit, solver.min_separation, states,
+        plant_states, inputs, tensions, errors, cables, *events)
+    decoded = decode_events(*events, n_events, solver.dt)
     if record_status != STATUS_COMPLETED:
         status_code = STATUS_STOPPED
+    elif failure is not None:
+        step, message = failure
+        decoded = (*decoded, Event("solver_failed", step * solver.dt, step, 0, float("nan"),
+                                   True, f"{solver.integrator} failed at t = "
+                                         f"{step * solver.dt:.6g} s: {message}"))
     elastic = sc.model == "elastic"
     return Result(
         scenario=sc, t=prep.t[:n_valid], state=states[:n_valid], inputs=inputs[:n_valid],
         tensions=tensions[:n_valid], error_array=errors[:n_valid],
         reference_array=prep.reference_at_samples(n_valid),
-        events=decode_events(*events, n_events, solver.dt), status=STATUS_NAMES[status_code],
+        events=decoded, status=STATUS_NAMES[status_code],
         plant_state=plant_states[:n_valid] if elastic else None,
         cables=cables[:n_valid] if elastic else None)

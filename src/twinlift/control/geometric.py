@@ -88,10 +88,12 @@ def _cable_step(s_j, q_j, w_j, mt, mtd, mtdd, mu, v_r_dot, q_r_ddot, k_q, k_w, m
                 ff_mode):
     """Step C for cable j (``s_j = ∓1``): desired direction, its exact rates, errors, thrust u_j (N)."""
     n = norm(mt)
-    q_tilde = scale(-1.0 / n, mt)  # E14: divide by |μ̃_j|, not |μ_j|
-    omega_tilde = scale(-1.0 / n, cross(q_tilde, mtd))
+    # |μ̃_j| = 0: q̃_j is undefined; NaN (not ZeroDivisionError) lets the loop report the event
+    inv_n = 1.0 / n if n > 0.0 else np.nan
+    q_tilde = scale(-inv_n, mt)  # E14: divide by |μ̃_j|, not |μ_j|
+    omega_tilde = scale(-inv_n, cross(q_tilde, mtd))
     omega_tilde_dot = scale(
-        -1.0 / n, sub(cross(q_tilde, mtdd), scale(2.0 * dot(q_tilde, mtd), omega_tilde))
+        -inv_n, sub(cross(q_tilde, mtdd), scale(2.0 * dot(q_tilde, mtd), omega_tilde))
     )
     e_q = cross(q_tilde, q_j)
     e_w = axpy(dot(q_j, omega_tilde), q_j, sub(w_j, omega_tilde))
