@@ -99,9 +99,10 @@ def _write_run(result, out: Path, figures: bool) -> dict:
     summary = result.summary()
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     if figures and result.t.size > 1:
-        from twinlift.viz.plots import paper_figures
+        from twinlift.viz.plots import model_figures, paper_figures
 
         paper_figures(result, out)
+        model_figures(result, out)  # tensions; cable stretch, thrust, attitude errors if recorded
     return summary
 
 
