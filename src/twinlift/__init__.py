@@ -9,6 +9,7 @@ Public API::
     res.save("run.h5"); tl.load_result("run.h5")
     tl.plots.paper_figures(res, "out/")
     tl.certify(sc)                            # Theorem 4.1 / 6.1 quantities (analysis.certify)
+    tl.simulate_batch(sc, samples=10_000, seed=1)   # metrics of many scenarios (pandas table)
 
 Equations: ``equations.md`` (corrected re-derivation of the paper); errata in ``docs/errata.md``.
 """
@@ -39,6 +40,10 @@ def __getattr__(name: str):
         from twinlift.viz import plots
 
         return plots
+    if name in ("simulate_batch", "run_sweep", "load_sweep"):  # Dask/pandas load on first use
+        from twinlift import batch, sweep
+
+        return getattr(batch, name, None) or getattr(sweep, name)
     if name in ("certify", "disturbance_study"):  # SciPy's optimisers load on first use
         from twinlift import analysis
 

@@ -225,6 +225,7 @@ EXTENSIONS = [
     ("twinlift.analysis.certify", "add_disturb_parser", "disturb", "cmd_disturb"),
     ("twinlift.analysis.perturbation", "add_perturbation_parser", "perturbation",
      "cmd_perturbation"),
+    ("twinlift.sweep", "add_sweep_parser", "sweep", "cmd_sweep"),
     ("twinlift.viz.cli_view", "add_view_parser", "view", "cmd_view"),
     ("twinlift.viz.cli_view", "add_export_parser", "export", "cmd_export"),
 ]

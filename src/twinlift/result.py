@@ -142,14 +142,9 @@ class Result:
 
         ``z`` is the 8-vector of error norms. ``None`` if the run never settles.
         """
-        z = np.linalg.norm(self.error_array, axis=1)
-        if z.size == 0:
-            return None
-        above = np.nonzero(z > fraction * z.max())[0]
-        if above.size == 0:
-            return float(self.t[0])
-        last = above[-1]
-        return None if last + 1 >= z.size else float(self.t[last + 1])
+        from twinlift.batch import settling_time  # one definition, shared with the batch kernel
+
+        return settling_time(self.error_array, self.t, fraction)
 
     def summary(self) -> dict:
         """Final and peak error norms, peak thrusts, minimum tensions, settling time, events."""

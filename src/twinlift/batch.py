@@ -1,0 +1,1555 @@
+"""Many scenarios at once: one compiled kernel, parallel over scenarios, metrics only.
+
+:func:`simulate_batch` runs N variants of one scenario — differing in the plant's physical
+parameters (the controller may keep the nominal ones: a mismatch study), the controller's
+parameters, the gains, the initial state and the random-disturbance realisation — that share the
+reference (sampled once), the integrator, the step and the horizon. Each scenario runs the very
+functions of :func:`twinlift.simulate` in the same order (``control_terms``,
+``solve_tensions_disturbed``, ``closed_loop_step``), so the metrics of a sample are
+**bit-identical** to those of ``simulate`` on that sample alone (tested), on any number of
+threads and workers: every scenario is computed by one thread from its own inputs, and nothing
+is summed across scenarios.
+
+Instead of time series the kernel keeps, per scenario, running metrics (memory independent of the
+number of steps): the final, maximum and time-averaged error norms, the settling time, the minimum
+tensions, the peak thrusts, the first fatal event, the number of negative-tension onsets, and the
+time after which every error norm stays within a tolerance — from which ``converged`` follows.
+Decimated traces can be kept for a chosen few scenarios.
+
+Kernels
+-------
+Explicit Euler with the exact feed-forward and no per-sample random disturbance (the paper's
+setting, and every sweep of it) runs the structure-of-arrays kernel (:func:`lanes_kernel_parallel`):
+blocks of :data:`LANES` scenarios stepped together, the per-lane state in two arrays, the same
+Python functions recompiled for tuples (:func:`lane_version`). Everything else runs the
+scenario-per-thread kernel (:func:`batch_kernel_parallel`). Both give the same bits (tested);
+``run_arrays(..., lanes=False)`` forces the second.
+
+Disturbances
+------------
+Deterministic channels (``constant``, ``sinusoidal``) are sampled once on the grid and shared. A
+``random`` channel is piecewise constant over intervals of ``hold`` seconds. With per-sample seeds
+its value on interval ``m`` is computed inside the kernel from a counter-based hash,
+``key = counter_key(sample_seed, channel_seed, channel, m)``: three uniforms ``c_i = 2 U_i − 1``
+are drawn from the stream of that key until ``|c| ≤ 1`` (uniform in the unit ball; no
+transcendental functions, so the bits are the same on every machine), and the value is
+``bound · c``. Nothing of size ``n_steps × N`` is stored, and the value depends only on
+(seed, channel, interval): not on the chunking, the thread or the worker.
+:func:`random_disturbance_samples` gives the same values as an array. With ``seeds = "shared"``
+(or without a ``disturbance.seed`` column) the scenario's own disturbance is used for every
+sample, exactly as :func:`twinlift.simulate` samples it.
+
+Metric definitions (columns)
+----------------------------
+``final.<e>``, ``max.<e>``, ``mean.<e>``
+    error norm at the last recorded sample, its maximum, and its mean over the recorded samples
+    (a sequential sum divided by their number; ``<e>`` is one of ``e_x ... e_w2``);
+``settling_time``
+    :func:`settling_time`: the first time after which ``|z| ≤ f · max|z|`` holds for good, with
+    ``z`` the 8-vector of error norms (NaN if never; the definition of
+    :meth:`twinlift.Result.settling_time`);
+``tolerance_time``
+    the first time after which every error norm stays ≤ ``tolerance`` (NaN if never);
+``converged``
+    the run completed (no fatal event) **and** ``tolerance_time ≤ T − window``: every error norm
+    stayed within ``tolerance`` during the final ``window`` seconds;
+``tension_min.T1/T2``, ``u_peak.u1/u2``
+    minimum tension and peak thrust norm (N) over the recorded samples;
+``status``, ``fatal_event``, ``fatal_time``, ``fatal_index``, ``fatal_value``
+    ``completed``/``stopped`` and the event that stopped the run (kind names of
+    :mod:`twinlift.events`);
+``n_tension_negative``, ``first_tension_negative_time``
+    number of onsets of a negative predicted tension (taut-cable model invalid) and the first one;
+``n_samples``
+    recorded time samples (``n_steps + 1`` for a completed run).
+"""
+
+from __future__ import annotations
+
+import contextlib
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+from numba import njit, prange
+
+from twinlift.control.geometric import control_terms, error_norms_into
+from twinlift.errors import ScenarioError
+from twinlift.events import (
+    EV_CABLE_FORCE_SINGULAR,
+    EV_DIVERGED,
+    EV_NON_FINITE,
+    EV_TOO_CLOSE,
+    EVENT_KINDS,
+)
+from twinlift.integrators import closed_loop_step
+from twinlift.layout import (
+    ERROR_NAMES,
+    ERROR_SIZE,
+    GAIN_FIELDS,
+    GAIN_SIZE,
+    INT_EULER,
+    P_L_C,
+    P_L_R,
+    PARAM_FIELDS,
+    PARAM_SIZE,
+    Q_1,
+    Q_2,
+    Q_R,
+    STATE_FIELDS,
+    STATE_SIZE,
+)
+from twinlift.models.reduced import disturbance_terms, solve_tensions_disturbed
+from twinlift.sampling import DISTURBANCE_CHANNELS, counter_key, counter_uniform
+from twinlift.simulate import _all_finite, _quad_distance  # the very checks simulate() makes
+
+STATUS_COMPLETED = 0
+STATUS_STOPPED = 1
+STATUS_NAMES = {STATUS_COMPLETED: "completed", STATUS_STOPPED: "stopped"}
+
+# --- float metrics per scenario: slots of the (N, METRIC_SIZE) output ----------------------
+M_FINAL = 0  # 8 error norms at the last recorded sample
+M_MAX = 8  # 8 maxima
+M_MEAN = 16  # 8 means over the recorded samples
+M_TENSION_MIN = 24  # T_1, T_2 minima (N)
+M_THRUST_PEAK = 26  # |u_1|, |u_2| maxima (N)
+M_SETTLING = 28  # s, NaN if never
+M_TOLERANCE_TIME = 29  # s, NaN if never
+M_FATAL_TIME = 30  # s, NaN if none
+M_FATAL_VALUE = 31
+M_FIRST_NEGATIVE = 32  # s, NaN if none
+METRIC_SIZE = 33
+# --- integer metrics: slots of the (N, IMETRIC_SIZE) output ---------------------------------
+I_STATUS = 0
+I_N_SAMPLES = 1
+I_FATAL_CODE = 2  # 0: none
+I_FATAL_INDEX = 3
+I_N_NEGATIVE = 4  # onsets of T_j < 0
+I_N_EVENTS = 5  # all events, as simulate() would record them
+IMETRIC_SIZE = 6
+
+#: columns of the metrics table, in order
+METRIC_COLUMNS: tuple[str, ...] = (
+    *(f"final.{e}" for e in ERROR_NAMES), *(f"max.{e}" for e in ERROR_NAMES),
+    *(f"mean.{e}" for e in ERROR_NAMES), "tension_min.T1", "tension_min.T2", "u_peak.u1",
+    "u_peak.u2", "settling_time", "tolerance_time", "fatal_time", "fatal_value",
+    "first_tension_negative_time", "status", "converged", "fatal_event", "fatal_index",
+    "n_tension_negative", "n_events", "n_samples")
+
+
+# =============================================================================================
+# shared metric definitions (one definition for Result-style series and the streaming kernel)
+# =============================================================================================
+
+
+@njit(cache=True, nogil=True)
+def error_magnitude(err):
+    """``|z|`` of the 8 error norms (8,), summed as NumPy's pairwise sum of 8 terms does.
+
+    ``((z0² + z1²) + (z2² + z3²)) + ((z4² + z5²) + (z6² + z7²))``, so that it equals
+    ``np.linalg.norm(errors, axis=1)`` bit for bit (tested).
+    """
+    return np.sqrt(((err[0] * err[0] + err[1] * err[1]) + (err[2] * err[2] + err[3] * err[3]))
+                   + ((err[4] * err[4] + err[5] * err[5]) + (err[6] * err[6] + err[7] * err[7])))
+
+
+@njit(cache=True, nogil=True)
+def settling_update(z, k, z_max, last_above, fraction):
+    """One streaming step of the settling time: returns the new ``(z_max, last_above)``.
+
+    ``last_above`` is the last sample k with ``z_k > fraction · max_{i≤k} z_i``. This equals
+    the last k with ``z_k > fraction · max_i z_i`` over the whole run: at the sample where the
+    final maximum is first reached the two thresholds coincide and ``z_k`` exceeds its own
+    fraction; after it they are the same; earlier samples are superseded by it.
+    """
+    if z > z_max:
+        z_max = z
+    if z > fraction * z_max:
+        last_above = k
+    return z_max, last_above
+
+
+@njit(cache=True, nogil=True)
+def settling_index(error_array, fraction):
+    """Index of the settling sample of an (n, 8) error series; −1 if none, ``n`` if never."""
+    n = error_array.shape[0]
+    z_max = 0.0
+    last_above = -1
+    for k in range(n):
+        z_max, last_above = settling_update(error_magnitude(error_array[k]), k, z_max,
+                                            last_above, fraction)
+    return last_above + 1
+
+
+def settling_time(error_array: np.ndarray, t: np.ndarray, fraction: float = 0.02) -> float | None:
+    """First time after which ``|z(t)| ≤ fraction · max_t |z(t)|`` holds for good (s).
+
+    ``error_array`` (n, 8) error norms at the times ``t`` (n,); ``z`` is their 8-vector.
+    ``None`` if the run never settles (or is empty). The batch kernel computes the same number
+    with the same functions while streaming (:func:`settling_update`).
+    """
+    error_array = np.ascontiguousarray(error_array, dtype=float)
+    n = error_array.shape[0]
+    if n == 0:
+        return None
+    k = settling_index(error_array, float(fraction))
+    return None if k >= n else float(np.asarray(t)[k])
+
+
+# =============================================================================================
+# random disturbances from a counter-based hash
+# =============================================================================================
+
+_BALL_ATTEMPTS = 64  # P(64 rejections) = 0.48^64 ≈ 4e-21
+
+
+@njit(cache=True, nogil=True)
+def random_ball_value(seed, channel_seed, channel, interval, bound):
+    """Value (3-tuple, ``|·| ≤ bound``) of a random channel on one hold interval.
+
+    Uniform in the ball of radius ``bound``: rejection sampling of ``2U − 1`` in the cube from
+    the stream ``counter_key(seed, channel_seed, channel, interval)``.
+    """
+    key = counter_key(seed, channel_seed, channel, interval)
+    for attempt in range(_BALL_ATTEMPTS):
+        c0 = 2.0 * counter_uniform(key, 3 * attempt) - 1.0
+        c1 = 2.0 * counter_uniform(key, 3 * attempt + 1) - 1.0
+        c2 = 2.0 * counter_uniform(key, 3 * attempt + 2) - 1.0
+        if c0 * c0 + c1 * c1 + c2 * c2 <= 1.0:
+            return bound * c0, bound * c1, bound * c2
+    return 0.0, 0.0, 0.0
+
+
+@njit(cache=True, nogil=True)
+def _hold_interval(t, hold):
+    """Index of the hold interval of time t, as ``DisturbanceChannel.sample`` computes it."""
+    return np.int64(np.floor(t / hold + 1e-9))
+
+
+@njit(cache=True)
+def _random_samples_into(seed, channel_seed, channel, t, hold, bound, out):
+    for n in range(t.size):
+        v = random_ball_value(seed, channel_seed, channel, _hold_interval(t[n], hold), bound)
+        out[n, 0] = v[0]
+        out[n, 1] = v[1]
+        out[n, 2] = v[2]
+
+
+def random_disturbance_samples(seed: int, channel_seed: int, channel: int, t: np.ndarray,
+                               hold: float, bound: float) -> np.ndarray:
+    """The per-sample random channel at times ``t`` (n,), as the kernel computes it: (n, 3) N."""
+    t = np.ascontiguousarray(t, dtype=float)
+    out = np.empty((t.size, 3))
+    _random_samples_into(np.int64(seed), np.int64(channel_seed), np.int64(channel), t,
+                         float(hold), float(bound), out)
+    return out
+
+
+# =============================================================================================
+# the kernel
+# =============================================================================================
+
+
+@njit(cache=True, nogil=True)
+def run_scenario(x, n_steps, dt, xd, qd, shared_dist, ref_stride, random_channel, hold,
+                 channel_seed, sample_seed, bound, p_ctrl, p_plant, gains, ff_mode, method,
+                 min_cable_force, divergence_limit, min_separation, settle_fraction, tolerance,
+                 trace_every, trace_state, trace_errors, trace_tensions, trace_thrust, metrics,
+                 imetrics):
+    """Run one scenario from ``x`` (24,, stepped in place) and write its metrics.
+
+    The loop is that of :func:`twinlift.simulate.run_closed_loop`, statement for statement,
+    with the recording replaced by running metrics. ``shared_dist`` (m, 4, 3) holds the shared
+    disturbance on the reference grid; channels with ``random_channel[c] != 0`` are instead drawn
+    from the counter-based hash with ``sample_seed``, ``channel_seed[c]``, ``hold[c]`` and
+    ``bound[c]``. Traces (``trace_every > 0``): every ``trace_every``-th sample into the
+    ``trace_*`` arrays (rows beyond the run are left as given). ``metrics`` (METRIC_SIZE,),
+    ``imetrics`` (IMETRIC_SIZE,) out.
+    """
+    x_next = np.empty(STATE_SIZE)
+    work = np.empty((5, STATE_SIZE))
+    err = np.empty(ERROR_SIZE)
+    dist_local = np.empty((3, 4, 3))
+    any_random = False
+    for c in range(4):
+        if random_channel[c] != 0:
+            any_random = True
+    t_ref_step = dt / ref_stride
+
+    final = np.full(ERROR_SIZE, np.nan)
+    err_max = np.full(ERROR_SIZE, -np.inf)
+    err_sum = np.zeros(ERROR_SIZE)
+    tension_min_1 = np.inf
+    tension_min_2 = np.inf
+    thrust_peak_1 = -np.inf
+    thrust_peak_2 = -np.inf
+    z_max = 0.0
+    last_above = -1
+    last_above_tol = -1
+    n_events = 0
+    n_negative = 0
+    first_negative = np.nan
+    fatal_code = 0
+    fatal_index = 0
+    fatal_step = -1
+    fatal_value = np.nan
+    slack_1 = False
+    slack_2 = False
+    status = STATUS_COMPLETED
+    k_next = 0
+    for k in range(n_steps + 1):
+        i_ref = k * ref_stride
+        xd_k = xd[i_ref:]
+        qd_k = qd[i_ref:]
+        if any_random:
+            rows = 1 if (ref_stride == 1 or k == n_steps) else 3
+            for r in range(rows):
+                t_row = np.float64(i_ref + r) * t_ref_step
+                for c in range(4):
+                    if random_channel[c] != 0:
+                        v = random_ball_value(sample_seed, channel_seed[c], c,
+                                              _hold_interval(t_row, hold[c]), bound[c])
+                        dist_local[r, c, 0] = v[0]
+                        dist_local[r, c, 1] = v[1]
+                        dist_local[r, c, 2] = v[2]
+                    else:
+                        for e in range(3):
+                            dist_local[r, c, e] = shared_dist[i_ref + r, c, e]
+            dist_k = dist_local
+        else:
+            dist_k = shared_dist[i_ref:]
+
+        terms = control_terms(x, xd_k[0], qd_k[0], p_ctrl, gains, ff_mode)
+        n_1 = terms.C1.n
+        n_2 = terms.C2.n
+        if not (n_1 >= min_cable_force and n_2 >= min_cable_force):  # also catches NaN
+            j, n_j = (1, n_1) if not n_1 >= min_cable_force else (2, n_2)
+            fatal_code, fatal_step, fatal_index, fatal_value = EV_CABLE_FORCE_SINGULAR, k, j, n_j
+            n_events += 1
+            status = STATUS_STOPPED
+            break
+        u_1 = terms.C1.u
+        u_2 = terms.C2.u
+        force_r, torque_r, _, _ = disturbance_terms(x, dist_k[0])
+        T_1, T_2 = solve_tensions_disturbed(x, u_1, u_2, p_plant, force_r, torque_r)
+        error_norms_into(terms, err)
+        bad = -1
+        if not (np.isfinite(u_1[0]) and np.isfinite(u_1[1]) and np.isfinite(u_1[2])
+                and np.isfinite(u_2[0]) and np.isfinite(u_2[1]) and np.isfinite(u_2[2])):
+            bad = 1
+        elif not (np.isfinite(T_1) and np.isfinite(T_2)):
+            bad = 2
+        elif not _all_finite(err):
+            bad = 3
+        if bad >= 0:
+            fatal_code, fatal_step, fatal_index, fatal_value = EV_NON_FINITE, k, bad, np.nan
+            n_events += 1
+            status = STATUS_STOPPED
+            break
+
+        # ---- the sample is recorded: update the running metrics --------------------------
+        for i in range(ERROR_SIZE):
+            e = err[i]
+            final[i] = e
+            if e > err_max[i]:
+                err_max[i] = e
+            err_sum[i] += e
+        if T_1 < tension_min_1:
+            tension_min_1 = T_1
+        if T_2 < tension_min_2:
+            tension_min_2 = T_2
+        thrust_1 = np.sqrt(u_1[0] * u_1[0] + u_1[1] * u_1[1] + u_1[2] * u_1[2])
+        thrust_2 = np.sqrt(u_2[0] * u_2[0] + u_2[1] * u_2[1] + u_2[2] * u_2[2])
+        if thrust_1 > thrust_peak_1:
+            thrust_peak_1 = thrust_1
+        if thrust_2 > thrust_peak_2:
+            thrust_peak_2 = thrust_2
+        z_max, last_above = settling_update(error_magnitude(err), k, z_max, last_above,
+                                            settle_fraction)
+        if trace_every > 0 and k % trace_every == 0:
+            row = k // trace_every
+            for n in range(STATE_SIZE):
+                trace_state[row, n] = x[n]
+            for i in range(ERROR_SIZE):
+                trace_errors[row, i] = err[i]
+            trace_tensions[row, 0] = T_1
+            trace_tensions[row, 1] = T_2
+            trace_thrust[row, 0] = thrust_1
+            trace_thrust[row, 1] = thrust_2
+        k_next = k + 1
+
+        if (T_1 < 0.0) != slack_1:
+            slack_1 = T_1 < 0.0
+            n_events += 1
+            if slack_1:
+                n_negative += 1
+                if n_negative == 1:
+                    first_negative = np.float64(k) * dt
+        if (T_2 < 0.0) != slack_2:
+            slack_2 = T_2 < 0.0
+            n_events += 1
+            if slack_2:
+                n_negative += 1
+                if n_negative == 1:
+                    first_negative = np.float64(k) * dt
+
+        worst = 0
+        for i in range(ERROR_SIZE):
+            if err[i] > err[worst]:
+                worst = i
+        if err[worst] > tolerance:
+            last_above_tol = k
+        if err[worst] > divergence_limit:
+            fatal_code, fatal_step, fatal_index, fatal_value = EV_DIVERGED, k, worst, err[worst]
+            n_events += 1
+            status = STATUS_STOPPED
+            break
+        if min_separation > 0.0:
+            separation = _quad_distance(x, p_plant)
+            if separation < min_separation:
+                fatal_code, fatal_step, fatal_index, fatal_value = EV_TOO_CLOSE, k, 0, separation
+                n_events += 1
+                status = STATUS_STOPPED
+                break
+        if k == n_steps:
+            break
+
+        closed_loop_step(method, x, 0, dt, xd_k, qd_k, dist_k, p_ctrl, p_plant, gains, ff_mode,
+                         u_1, u_2, T_1, T_2, work, x_next)
+        if not _all_finite(x_next):
+            fatal_code, fatal_step, fatal_index, fatal_value = EV_NON_FINITE, k + 1, 0, np.nan
+            n_events += 1
+            status = STATUS_STOPPED
+            break
+        x[:] = x_next
+
+    write_metrics(k_next, final, err_max, err_sum, tension_min_1, tension_min_2, thrust_peak_1,
+                  thrust_peak_2, last_above, last_above_tol, dt, fatal_code, fatal_step,
+                  fatal_index, fatal_value, first_negative, status, n_negative, n_events, metrics,
+                  imetrics)
+
+
+@njit(cache=True, nogil=True)
+def write_metrics(n, final, err_max, err_sum, tension_min_1, tension_min_2, thrust_peak_1,
+                  thrust_peak_2, last_above, last_above_tol, dt, fatal_code, fatal_step,
+                  fatal_index, fatal_value, first_negative, status, n_negative, n_events, metrics,
+                  imetrics):
+    """The end of a run: running state -> the metric slots (shared by both kernels)."""
+    for i in range(ERROR_SIZE):
+        metrics[M_FINAL + i] = final[i] if n > 0 else np.nan
+        metrics[M_MAX + i] = err_max[i] if n > 0 else np.nan
+        metrics[M_MEAN + i] = err_sum[i] / n if n > 0 else np.nan
+    metrics[M_TENSION_MIN] = tension_min_1 if n > 0 else np.nan
+    metrics[M_TENSION_MIN + 1] = tension_min_2 if n > 0 else np.nan
+    metrics[M_THRUST_PEAK] = thrust_peak_1 if n > 0 else np.nan
+    metrics[M_THRUST_PEAK + 1] = thrust_peak_2 if n > 0 else np.nan
+    # the sample after the last one above the threshold; t = k dt as simulate()'s time grid
+    metrics[M_SETTLING] = np.nan
+    if n > 0 and last_above + 1 < n:
+        metrics[M_SETTLING] = np.float64(last_above + 1) * dt
+    metrics[M_TOLERANCE_TIME] = np.nan
+    if n > 0 and last_above_tol + 1 < n:
+        metrics[M_TOLERANCE_TIME] = np.float64(last_above_tol + 1) * dt
+    metrics[M_FATAL_TIME] = np.float64(fatal_step) * dt if fatal_code != 0 else np.nan
+    metrics[M_FATAL_VALUE] = fatal_value if fatal_code != 0 else np.nan
+    metrics[M_FIRST_NEGATIVE] = first_negative if n_negative > 0 else np.nan
+    imetrics[I_STATUS] = status
+    imetrics[I_N_SAMPLES] = n
+    imetrics[I_FATAL_CODE] = fatal_code
+    imetrics[I_FATAL_INDEX] = fatal_index
+    imetrics[I_N_NEGATIVE] = n_negative
+    imetrics[I_N_EVENTS] = n_events
+
+
+@njit(cache=True, nogil=True)
+def _scenario_at(i, x0, p_ctrl, p_plant, gains, sample_seed, bound, n_steps, dt, xd, qd,
+                 shared_dist, ref_stride, random_channel, hold, channel_seed, ff_mode, method,
+                 min_cable_force, divergence_limit, min_separation, settle_fraction, tolerance,
+                 trace_slot, trace_every, trace_state, trace_errors, trace_tensions, trace_thrust,
+                 metrics, imetrics):
+    x = x0[i].copy()
+    slot = trace_slot[i]
+    every = trace_every if slot >= 0 else 0
+    s = slot if slot >= 0 else 0
+    run_scenario(x, n_steps, dt, xd, qd, shared_dist, ref_stride, random_channel, hold,
+                 channel_seed, sample_seed[i], bound[i], p_ctrl[i], p_plant[i], gains[i],
+                 ff_mode, method, min_cable_force, divergence_limit, min_separation,
+                 settle_fraction, tolerance, every, trace_state[s], trace_errors[s],
+                 trace_tensions[s], trace_thrust[s], metrics[i], imetrics[i])
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def batch_kernel_parallel(x0, p_ctrl, p_plant, gains, sample_seed, bound, n_steps, dt, xd, qd,
+                          shared_dist, ref_stride, random_channel, hold, channel_seed, ff_mode,
+                          method, min_cable_force, divergence_limit, min_separation,
+                          settle_fraction, tolerance, trace_slot, trace_every, trace_state,
+                          trace_errors, trace_tensions, trace_thrust, metrics, imetrics):
+    """All scenarios ``i`` of the (N, ·) inputs, in parallel over ``i`` (Numba threads)."""
+    for i in prange(x0.shape[0]):
+        _scenario_at(i, x0, p_ctrl, p_plant, gains, sample_seed, bound, n_steps, dt, xd, qd,
+                     shared_dist, ref_stride, random_channel, hold, channel_seed, ff_mode, method,
+                     min_cable_force, divergence_limit, min_separation, settle_fraction,
+                     tolerance, trace_slot, trace_every, trace_state, trace_errors,
+                     trace_tensions, trace_thrust, metrics, imetrics)
+
+
+@njit(cache=True, nogil=True)
+def batch_kernel_serial(x0, p_ctrl, p_plant, gains, sample_seed, bound, n_steps, dt, xd, qd,
+                        shared_dist, ref_stride, random_channel, hold, channel_seed, ff_mode,
+                        method, min_cable_force, divergence_limit, min_separation,
+                        settle_fraction, tolerance, trace_slot, trace_every, trace_state,
+                        trace_errors, trace_tensions, trace_thrust, metrics, imetrics):
+    """The same on the calling thread only (Dask workers running several tasks at once)."""
+    for i in range(x0.shape[0]):
+        _scenario_at(i, x0, p_ctrl, p_plant, gains, sample_seed, bound, n_steps, dt, xd, qd,
+                     shared_dist, ref_stride, random_channel, hold, channel_seed, ff_mode, method,
+                     min_cable_force, divergence_limit, min_separation, settle_fraction,
+                     tolerance, trace_slot, trace_every, trace_state, trace_errors,
+                     trace_tensions, trace_thrust, metrics, imetrics)
+
+
+# =============================================================================================
+# structure-of-arrays fast path (explicit Euler): the same functions, vectorised across lanes
+# =============================================================================================
+#
+# The AoS kernel above runs one scenario per thread, scalar code at ~75 % of the scalar
+# floating-point bound. To use the SIMD units, scenarios are processed in blocks of LANES
+# "lanes" with the state stored across lanes (X[n, lane]) and one loop over the lanes at every
+# step, which LLVM vectorises. The loop body calls the *same* Python functions as the AoS kernel
+# (control_terms, disturbance_terms, solve_tensions_disturbed, accelerations, the geometry
+# helpers, settling_update), recompiled by :func:`lane_version` with two differences that do not
+# change any value: inputs are tuples instead of arrays (so no array views, no reference counting
+# in the loop), and ``error_model="numpy"`` (a division by zero gives inf/NaN instead of raising;
+# such values are caught by the non-finite checks, as they would be in simulate()). IEEE
+# operations on each lane in the same order give the same bits as the scalar code (tested).
+# Events and stops become per-lane masks: a stopped lane keeps its state and stops updating.
+
+LANES = 64
+
+_LANE_FUNCTIONS: dict = {}
+
+
+def lane_version(func):
+    """``func`` (a Numba function) recompiled for the lane loop, with all its Numba callees.
+
+    Same Python source; ``error_model="numpy"``, ``inline="always"``; distinct qualified names,
+    so that the on-disk cache keeps both versions apart.
+    """
+    import types
+
+    from numba.core.registry import CPUDispatcher
+
+    if func in _LANE_FUNCTIONS:
+        return _LANE_FUNCTIONS[func]
+    py = func.py_func
+    namespace = dict(py.__globals__)
+    copy = types.FunctionType(py.__code__, namespace, py.__name__, py.__defaults__,
+                              py.__closure__)
+    copy.__qualname__ = py.__qualname__ + "__lanes"
+    copy.__module__ = py.__module__
+    compiled = njit(error_model="numpy", inline="always", cache=True, nogil=True)(copy)
+    _LANE_FUNCTIONS[func] = compiled
+    for name in py.__code__.co_names:
+        value = namespace.get(name)
+        if isinstance(value, CPUDispatcher):
+            namespace[name] = lane_version(value)
+    return compiled
+
+
+from twinlift.geometry import axpy as _axpy_s  # noqa: E402
+from twinlift.geometry import cross as _cross_s  # noqa: E402
+from twinlift.geometry import norm as _norm_s  # noqa: E402
+from twinlift.geometry import tangent as _tangent_s  # noqa: E402
+from twinlift.geometry import unit as _unit_s  # noqa: E402
+from twinlift.geometry import vec as _vec_s  # noqa: E402
+from twinlift.layout import FF_EXACT, P_M_Q, V_R, W_1, W_2, W_R, X_R  # noqa: E402
+from twinlift.models.reduced import accelerations as _accelerations_s  # noqa: E402
+
+_control_l = lane_version(control_terms)
+_disturbance_l = lane_version(disturbance_terms)
+_tensions_l = lane_version(solve_tensions_disturbed)
+_accelerations_l = lane_version(_accelerations_s)
+_settling_l = lane_version(settling_update)
+_magnitude_l = lane_version(error_magnitude)
+_separation_l = lane_version(_quad_distance)
+_vec_l = lane_version(_vec_s)
+_cross_l = lane_version(_cross_s)
+_axpy_l = lane_version(_axpy_s)
+_unit_l = lane_version(_unit_s)
+_tangent_l = lane_version(_tangent_s)
+_norm_l = lane_version(_norm_s)
+
+
+@njit(error_model="numpy", inline="always", cache=True, nogil=True)
+def _euler_lane(x, u_1, u_2, T_1, T_2, p, dist, dt):
+    """``closed_loop_step`` for ``euler`` on a 24-tuple: x + dt f(x), then ``retract``.
+
+    Mirrors ``reduced_rhs_given_tensions`` + ``x_next[n] = x[n] + dt slope[n]`` + the three
+    ``retract_sphere_pair`` calls, operation for operation (tested bit-identical).
+    """
+    force_r, torque_r, d_1, d_2 = _disturbance_l(x, dist)
+    v_r_dot, w_r_dot, _, _, _, w_1_dot, w_2_dot = _accelerations_l(x, u_1, u_2, T_1, T_2, p,
+                                                                   force_r, torque_r)
+    cable = 1.0 / (p[P_M_Q] * p[P_L_C])
+    x_r = _vec_l(x, X_R)
+    v_r = _vec_l(x, V_R)
+    q_r = _vec_l(x, Q_R)
+    w_r = _vec_l(x, W_R)
+    q_1 = _vec_l(x, Q_1)
+    w_1 = _vec_l(x, W_1)
+    q_2 = _vec_l(x, Q_2)
+    w_2 = _vec_l(x, W_2)
+    n_x_r = _axpy_l(dt, v_r, x_r)
+    n_v_r = _axpy_l(dt, v_r_dot, v_r)
+    n_q_r = _axpy_l(dt, _cross_l(w_r, q_r), q_r)
+    n_w_r = _axpy_l(dt, w_r_dot, w_r)
+    n_q_1 = _axpy_l(dt, _cross_l(w_1, q_1), q_1)
+    n_w_1 = _axpy_l(dt, _axpy_l(cable, d_1, w_1_dot), w_1)
+    n_q_2 = _axpy_l(dt, _cross_l(w_2, q_2), q_2)
+    n_w_2 = _axpy_l(dt, _axpy_l(cable, d_2, w_2_dot), w_2)
+    q_r_u = _unit_l(n_q_r)
+    q_1_u = _unit_l(n_q_1)
+    q_2_u = _unit_l(n_q_2)
+    return (n_x_r, n_v_r, q_r_u, _tangent_l(q_r_u, n_w_r), q_1_u, _tangent_l(q_1_u, n_w_1),
+            q_2_u, _tangent_l(q_2_u, n_w_2))
+
+
+@njit(cache=True, nogil=True)
+def _row5(a, k):
+    return ((a[k, 0, 0], a[k, 0, 1], a[k, 0, 2]), (a[k, 1, 0], a[k, 1, 1], a[k, 1, 2]),
+            (a[k, 2, 0], a[k, 2, 1], a[k, 2, 2]), (a[k, 3, 0], a[k, 3, 1], a[k, 3, 2]),
+            (a[k, 4, 0], a[k, 4, 1], a[k, 4, 2]))
+
+
+@njit(cache=True, nogil=True)
+def _row4(a, k):
+    return ((a[k, 0, 0], a[k, 0, 1], a[k, 0, 2]), (a[k, 1, 0], a[k, 1, 1], a[k, 1, 2]),
+            (a[k, 2, 0], a[k, 2, 1], a[k, 2, 2]), (a[k, 3, 0], a[k, 3, 1], a[k, 3, 2]))
+
+
+@njit(inline="always", nogil=True)
+def _accumulate(rec, e, final, e_max, e_sum):
+    """Running final/max/sum of one error norm, updated only where the sample is recorded."""
+    return (e if rec else final, e if (rec & (e > e_max)) else e_max,
+            (e_sum + e) if rec else e_sum)
+
+
+@njit(inline="always", nogil=True)
+def _larger(j, e, worst, worst_value):
+    """One step of the scalar loop ``if err[j] > err[worst]: worst = j``."""
+    bigger = e > worst_value
+    return (j if bigger else worst), (e if bigger else worst_value)
+
+
+@njit(inline="always", nogil=True)
+def _finite3(v):
+    return np.isfinite(v[0]) & np.isfinite(v[1]) & np.isfinite(v[2])
+
+
+@njit(inline="always", nogil=True)
+def _state_column(F, i):
+    """The 24-tuple state of lane i (rows _F_X .. _F_X + 23)."""
+    return (F[0, i], F[1, i], F[2, i], F[3, i], F[4, i], F[5, i], F[6, i], F[7, i], F[8, i],
+            F[9, i], F[10, i], F[11, i], F[12, i], F[13, i], F[14, i], F[15, i], F[16, i],
+            F[17, i], F[18, i], F[19, i], F[20, i], F[21, i], F[22, i], F[23, i])
+
+
+@njit(inline="always", nogil=True)
+def _put_state(F, i, x):
+    """Store the state (a tuple of eight 3-tuples) of lane i."""
+    F[0, i] = x[0][0]
+    F[1, i] = x[0][1]
+    F[2, i] = x[0][2]
+    F[3, i] = x[1][0]
+    F[4, i] = x[1][1]
+    F[5, i] = x[1][2]
+    F[6, i] = x[2][0]
+    F[7, i] = x[2][1]
+    F[8, i] = x[2][2]
+    F[9, i] = x[3][0]
+    F[10, i] = x[3][1]
+    F[11, i] = x[3][2]
+    F[12, i] = x[4][0]
+    F[13, i] = x[4][1]
+    F[14, i] = x[4][2]
+    F[15, i] = x[5][0]
+    F[16, i] = x[5][1]
+    F[17, i] = x[5][2]
+    F[18, i] = x[6][0]
+    F[19, i] = x[6][1]
+    F[20, i] = x[6][2]
+    F[21, i] = x[7][0]
+    F[22, i] = x[7][1]
+    F[23, i] = x[7][2]
+
+
+@njit(inline="always", nogil=True)
+def _column6(F, r, i):
+    return (F[r, i], F[r + 1, i], F[r + 2, i], F[r + 3, i], F[r + 4, i], F[r + 5, i])
+
+
+@njit(inline="always", nogil=True)
+def _column8(F, r, i):
+    return (F[r, i], F[r + 1, i], F[r + 2, i], F[r + 3, i], F[r + 4, i], F[r + 5, i],
+            F[r + 6, i], F[r + 7, i])
+
+
+# rows of the lane kernel's two state arrays
+_F_X = 0
+_F_PC = 24
+_F_PP = 30
+_F_G = 36
+_F_FIN = 44
+_F_EMAX = 52
+_F_ESUM = 60
+_F_TMIN1 = 68
+_F_TMIN2 = 69
+_F_UPK1 = 70
+_F_UPK2 = 71
+_F_ZMAX = 72
+_F_FIRSTNEG = 73
+_F_FVALUE = 74
+_F_ROWS = 75
+_I_LAST = 0
+_I_LASTTOL = 1
+_I_NEV = 2
+_I_NNEG = 3
+_I_FCODE = 4
+_I_FSTEP = 5
+_I_FINDEX = 6
+_I_SL1 = 7
+_I_SL2 = 8
+_I_ALIVE = 9
+_I_NREC = 10
+_I_ROWS = 11
+
+
+@njit(error_model="numpy", cache=True, nogil=True)
+def _lanes_block(start, stop, x0, p_ctrl, p_plant, gains, n_steps, dt, xd, qd, shared_dist,
+                 ff_mode, min_cable_force, divergence_limit, min_separation, settle_fraction,
+                 tolerance, metrics, imetrics):
+    """Scenarios ``start .. stop−1`` (at most LANES), explicit Euler, metrics out."""
+    # all per-lane state in two arrays of LANES columns (rows: _F_*, _I_*); columns beyond
+    # the block's n_lanes repeat its first scenario and are never stepped
+    n_lanes = stop - start
+    F = np.empty((_F_ROWS, LANES))
+    I = np.zeros((_I_ROWS, LANES), dtype=np.int64)
+    for i in range(LANES):
+        r = start + i if start + i < stop else start
+        for n in range(STATE_SIZE):
+            F[_F_X + n, i] = x0[r, n]
+        for n in range(6):
+            F[_F_PC + n, i] = p_ctrl[r, n]
+            F[_F_PP + n, i] = p_plant[r, n]
+        for n in range(8):
+            F[_F_G + n, i] = gains[r, n]
+            F[_F_FIN + n, i] = np.nan
+            F[_F_EMAX + n, i] = -np.inf
+            F[_F_ESUM + n, i] = 0.0
+        F[_F_TMIN1, i] = np.inf
+        F[_F_TMIN2, i] = np.inf
+        F[_F_UPK1, i] = -np.inf
+        F[_F_UPK2, i] = -np.inf
+        F[_F_ZMAX, i] = 0.0
+        F[_F_FIRSTNEG, i] = np.nan
+        F[_F_FVALUE, i] = np.nan
+        I[_I_LAST, i] = -1
+        I[_I_LASTTOL, i] = -1
+        I[_I_FSTEP, i] = -1
+        I[_I_ALIVE, i] = 1
+    for k in range(n_steps + 1):
+        xdk = _row5(xd, k)
+        qdk = _row5(qd, k)
+        distk = _row4(shared_dist, k)
+        last = k == n_steps
+        kdt = np.float64(k) * dt
+        for i in range(n_lanes):
+            x = _state_column(F, i)
+            pc = _column6(F, _F_PC, i)
+            pp = _column6(F, _F_PP, i)
+            g = _column8(F, _F_G, i)
+            terms = _control_l(x, xdk, qdk, pc, g, FF_EXACT)  # literal: folded
+            n_1 = terms.C1.n
+            n_2 = terms.C2.n
+            u_1 = terms.C1.u
+            u_2 = terms.C2.u
+            force_r, torque_r, _, _ = _disturbance_l(x, distk)
+            T_1, T_2 = _tensions_l(x, u_1, u_2, pp, force_r, torque_r)
+            # error_norms_into, in its order
+            e = (_norm_l(terms.L0.e_x), _norm_l(terms.L0.e_v), _norm_l(terms.L0.e_qr),
+                 _norm_l(terms.L0.e_wr), _norm_l(terms.C1.e_q), _norm_l(terms.C1.e_w),
+                 _norm_l(terms.C2.e_q), _norm_l(terms.C2.e_w))
+            alive = I[_I_ALIVE, i] != 0
+            ok_1 = n_1 >= min_cable_force
+            singular = not (ok_1 & (n_2 >= min_cable_force))
+            u_bad = not (np.isfinite(u_1[0]) & np.isfinite(u_1[1]) & np.isfinite(u_1[2])
+                      & np.isfinite(u_2[0]) & np.isfinite(u_2[1]) & np.isfinite(u_2[2]))
+            t_bad = not (np.isfinite(T_1) & np.isfinite(T_2))
+            e_bad = not (np.isfinite(e[0]) & np.isfinite(e[1]) & np.isfinite(e[2])
+                      & np.isfinite(e[3]) & np.isfinite(e[4]) & np.isfinite(e[5])
+                      & np.isfinite(e[6]) & np.isfinite(e[7]))
+            nonfinite = u_bad | t_bad | e_bad
+            rec = alive & (not singular) & (not nonfinite)
+            F[_F_FIN + 0, i], F[_F_EMAX + 0, i], F[_F_ESUM + 0, i] = _accumulate(
+                rec, e[0], F[_F_FIN + 0, i], F[_F_EMAX + 0, i], F[_F_ESUM + 0, i])
+            F[_F_FIN + 1, i], F[_F_EMAX + 1, i], F[_F_ESUM + 1, i] = _accumulate(
+                rec, e[1], F[_F_FIN + 1, i], F[_F_EMAX + 1, i], F[_F_ESUM + 1, i])
+            F[_F_FIN + 2, i], F[_F_EMAX + 2, i], F[_F_ESUM + 2, i] = _accumulate(
+                rec, e[2], F[_F_FIN + 2, i], F[_F_EMAX + 2, i], F[_F_ESUM + 2, i])
+            F[_F_FIN + 3, i], F[_F_EMAX + 3, i], F[_F_ESUM + 3, i] = _accumulate(
+                rec, e[3], F[_F_FIN + 3, i], F[_F_EMAX + 3, i], F[_F_ESUM + 3, i])
+            F[_F_FIN + 4, i], F[_F_EMAX + 4, i], F[_F_ESUM + 4, i] = _accumulate(
+                rec, e[4], F[_F_FIN + 4, i], F[_F_EMAX + 4, i], F[_F_ESUM + 4, i])
+            F[_F_FIN + 5, i], F[_F_EMAX + 5, i], F[_F_ESUM + 5, i] = _accumulate(
+                rec, e[5], F[_F_FIN + 5, i], F[_F_EMAX + 5, i], F[_F_ESUM + 5, i])
+            F[_F_FIN + 6, i], F[_F_EMAX + 6, i], F[_F_ESUM + 6, i] = _accumulate(
+                rec, e[6], F[_F_FIN + 6, i], F[_F_EMAX + 6, i], F[_F_ESUM + 6, i])
+            F[_F_FIN + 7, i], F[_F_EMAX + 7, i], F[_F_ESUM + 7, i] = _accumulate(
+                rec, e[7], F[_F_FIN + 7, i], F[_F_EMAX + 7, i], F[_F_ESUM + 7, i])
+            old_tmin1 = F[_F_TMIN1, i]
+            F[_F_TMIN1, i] = T_1 if (rec & (T_1 < old_tmin1)) else old_tmin1
+            old_tmin2 = F[_F_TMIN2, i]
+            F[_F_TMIN2, i] = T_2 if (rec & (T_2 < old_tmin2)) else old_tmin2
+            thrust_1 = np.sqrt(u_1[0] * u_1[0] + u_1[1] * u_1[1] + u_1[2] * u_1[2])
+            thrust_2 = np.sqrt(u_2[0] * u_2[0] + u_2[1] * u_2[1] + u_2[2] * u_2[2])
+            old_upk1 = F[_F_UPK1, i]
+            F[_F_UPK1, i] = thrust_1 if (rec & (thrust_1 > old_upk1)) else old_upk1
+            old_upk2 = F[_F_UPK2, i]
+            F[_F_UPK2, i] = thrust_2 if (rec & (thrust_2 > old_upk2)) else old_upk2
+            z_max, last_above = _settling_l(_magnitude_l(e), k, F[_F_ZMAX, i], I[_I_LAST, i],
+                                            settle_fraction)
+            old_zmax = F[_F_ZMAX, i]
+            F[_F_ZMAX, i] = z_max if rec else old_zmax
+            old_last = I[_I_LAST, i]
+            I[_I_LAST, i] = last_above if rec else old_last
+            old_nrec = I[_I_NREC, i]
+            I[_I_NREC, i] = (k + 1) if rec else old_nrec
+            # taut-cable validity: onsets and ends of T_j < 0
+            neg_1 = T_1 < 0.0
+            neg_2 = T_2 < 0.0
+            flip_1 = rec & (neg_1 != (I[_I_SL1, i] != 0))
+            flip_2 = rec & (neg_2 != (I[_I_SL2, i] != 0))
+            old_sl1 = I[_I_SL1, i]
+            I[_I_SL1, i] = (1 if neg_1 else 0) if flip_1 else old_sl1
+            old_sl2 = I[_I_SL2, i]
+            I[_I_SL2, i] = (1 if neg_2 else 0) if flip_2 else old_sl2
+            onset_1 = flip_1 & neg_1
+            onset_2 = flip_2 & neg_2
+            first = (I[_I_NNEG, i] == 0) & (onset_1 | onset_2)
+            old_firstneg = F[_F_FIRSTNEG, i]
+            F[_F_FIRSTNEG, i] = kdt if first else old_firstneg
+            I[_I_NNEG, i] += (1 if onset_1 else 0) + (1 if onset_2 else 0)
+            I[_I_NEV, i] += (1 if flip_1 else 0) + (1 if flip_2 else 0)
+            # the largest error norm, with the scalar loop's tie rule (strict >)
+            worst, worst_value = _larger(1, e[1], 0, e[0])
+            worst, worst_value = _larger(2, e[2], worst, worst_value)
+            worst, worst_value = _larger(3, e[3], worst, worst_value)
+            worst, worst_value = _larger(4, e[4], worst, worst_value)
+            worst, worst_value = _larger(5, e[5], worst, worst_value)
+            worst, worst_value = _larger(6, e[6], worst, worst_value)
+            worst, worst_value = _larger(7, e[7], worst, worst_value)
+            old_lasttol = I[_I_LASTTOL, i]
+            I[_I_LASTTOL, i] = k if (rec & (worst_value > tolerance)) else old_lasttol
+            diverged = rec & (worst_value > divergence_limit)
+            separation = _separation_l(x, pp)  # unconditionally: no branch in the loop
+            too_close = (rec & (not diverged) & (min_separation > 0.0)
+                         & (separation < min_separation))
+            x_next = _euler_lane(x, u_1, u_2, T_1, T_2, pp, distk, dt)
+            finite_next = (_finite3(x_next[0]) & _finite3(x_next[1]) & _finite3(x_next[2])
+                           & _finite3(x_next[3]) & _finite3(x_next[4]) & _finite3(x_next[5])
+                           & _finite3(x_next[6]) & _finite3(x_next[7]))
+            next_bad = (rec & (not diverged) & (not too_close) & (not last)
+                        & (not finite_next))
+            halt = (alive & (singular | nonfinite)) | diverged | too_close | next_bad
+            # the fatal event, in the scalar loop's order of checks
+            # chains of selects (a nested conditional expression would become branches)
+            code = EV_NON_FINITE  # a non-finite next state
+            code = EV_TOO_CLOSE if too_close else code
+            code = EV_DIVERGED if diverged else code
+            code = EV_NON_FINITE if nonfinite else code
+            code = EV_CABLE_FORCE_SINGULAR if singular else code
+            bad = 2 if t_bad else 3
+            bad = 1 if u_bad else bad
+            index = 0
+            index = worst if diverged else index
+            index = bad if nonfinite else index
+            index = (2 if ok_1 else 1) if singular else index
+            value = np.nan
+            value = separation if too_close else value
+            value = worst_value if diverged else value
+            value = np.nan if nonfinite else value
+            value = (n_2 if ok_1 else n_1) if singular else value
+            step = k + 1 if next_bad else k
+            old_fcode = I[_I_FCODE, i]
+            I[_I_FCODE, i] = code if halt else old_fcode
+            old_fstep = I[_I_FSTEP, i]
+            I[_I_FSTEP, i] = step if halt else old_fstep
+            old_findex = I[_I_FINDEX, i]
+            I[_I_FINDEX, i] = index if halt else old_findex
+            old_fvalue = F[_F_FVALUE, i]
+            F[_F_FVALUE, i] = value if halt else old_fvalue
+            I[_I_NEV, i] += 1 if halt else 0
+            I[_I_ALIVE, i] = 1 if (alive & (not halt)) else 0
+            _put_state(F, i, x_next)  # also for stopped lanes: never read again
+        any_alive = 0
+        for i in range(stop - start):
+            any_alive |= I[_I_ALIVE, i]
+        if any_alive == 0:
+            break
+    for i in range(stop - start):
+        status = STATUS_COMPLETED if I[_I_FCODE, i] == 0 else STATUS_STOPPED
+        write_metrics(I[_I_NREC, i], F[_F_FIN:_F_FIN + 8, i], F[_F_EMAX:_F_EMAX + 8, i],
+                      F[_F_ESUM:_F_ESUM + 8, i], F[_F_TMIN1, i], F[_F_TMIN2, i], F[_F_UPK1, i],
+                      F[_F_UPK2, i], I[_I_LAST, i], I[_I_LASTTOL, i], dt, I[_I_FCODE, i],
+                      I[_I_FSTEP, i], I[_I_FINDEX, i], F[_F_FVALUE, i], F[_F_FIRSTNEG, i], status,
+                      I[_I_NNEG, i], I[_I_NEV, i], metrics[start + i], imetrics[start + i])
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def lanes_kernel_parallel(x0, p_ctrl, p_plant, gains, n_steps, dt, xd, qd, shared_dist, ff_mode,
+                          min_cable_force, divergence_limit, min_separation, settle_fraction,
+                          tolerance, metrics, imetrics):
+    """The Euler fast path over all (N, ·) inputs: blocks of LANES scenarios, in parallel."""
+    n = x0.shape[0]
+    n_blocks = (n + LANES - 1) // LANES
+    for b in prange(n_blocks):
+        _lanes_block(b * LANES, min(n, (b + 1) * LANES), x0, p_ctrl, p_plant, gains, n_steps, dt,
+                     xd, qd, shared_dist, ff_mode, min_cable_force, divergence_limit,
+                     min_separation, settle_fraction, tolerance, metrics, imetrics)
+
+
+@njit(cache=True, nogil=True)
+def lanes_kernel_serial(x0, p_ctrl, p_plant, gains, n_steps, dt, xd, qd, shared_dist, ff_mode,
+                        min_cable_force, divergence_limit, min_separation, settle_fraction,
+                        tolerance, metrics, imetrics):
+    """The same on the calling thread."""
+    n = x0.shape[0]
+    n_blocks = (n + LANES - 1) // LANES
+    for b in range(n_blocks):
+        _lanes_block(b * LANES, min(n, (b + 1) * LANES), x0, p_ctrl, p_plant, gains, n_steps, dt,
+                     xd, qd, shared_dist, ff_mode, min_cable_force, divergence_limit,
+                     min_separation, settle_fraction, tolerance, metrics, imetrics)
+
+
+# =============================================================================================
+# Python side: the shared problem, the per-sample arrays, the table
+# =============================================================================================
+
+
+@dataclass(frozen=True, eq=False)
+class BatchProblem:
+    """What every scenario of a batch shares: the reference and disturbance grids and options.
+
+    Built once by :meth:`from_scenario` (the reference is sampled once, here) and sent as is to
+    every chunk and every Dask worker, so all of them use the same bits.
+    """
+
+    n_steps: int
+    dt: float
+    ref_stride: int
+    xd: np.ndarray  # (m, 5, 3)
+    qd: np.ndarray  # (m, 5, 3)
+    shared_dist: np.ndarray  # (m, 4, 3)
+    random_channel: np.ndarray  # (4,) int64: 1 for a random channel drawn per sample
+    hold: np.ndarray  # (4,)
+    channel_seed: np.ndarray  # (4,) int64
+    nominal_bound: np.ndarray  # (4,)
+    ff_mode: int
+    method: int
+    min_cable_force: float
+    divergence_limit: float
+    min_separation: float
+    settle_fraction: float
+    tolerance: float
+    window: float
+    x0: np.ndarray  # (24,) the scenario's initial state, as given (unprojected)
+    p_nominal: np.ndarray  # (6,)
+    gains_nominal: np.ndarray  # (8,)
+    J_r_given: bool  # False: J_r follows m_r L_r²/3 when m_r or L_r vary
+
+    @property
+    def duration(self) -> float:
+        return self.n_steps * self.dt
+
+    @classmethod
+    def from_scenario(cls, scenario, *, settle_fraction: float = 0.02, tolerance: float = 0.05,
+                      window: float = 1.0, per_sample_disturbance: bool = True) -> BatchProblem:
+        from twinlift.reference import sample_reference
+        from twinlift.scenario import Scenario
+
+        if not isinstance(scenario, Scenario):
+            raise ScenarioError(f"scenario: expected a twinlift.Scenario, got "
+                                f"{type(scenario).__name__}", field="scenario")
+        if scenario.model != "reduced":
+            raise ScenarioError(f"model = {scenario.model!r}: simulate_batch runs the reduced "
+                                f"model only (model = \"reduced\")", field="model")
+        attitude = getattr(scenario, "attitude", None)
+        if attitude is not None and getattr(attitude, "enabled", False):
+            raise ScenarioError("attitude.enabled = True: simulate_batch runs the reduced model "
+                                "without the attitude layer", field="attitude.enabled")
+        for name, value in (("settle_fraction", settle_fraction), ("tolerance", tolerance)):
+            if not (np.isfinite(value) and value > 0):
+                raise ScenarioError(f"{name} = {value!r}: must be a finite number > 0", field=name)
+        if not (np.isfinite(window) and window >= 0):
+            raise ScenarioError(f"window = {window!r}: must be a finite number >= 0",
+                                field="window")
+        solver = scenario.solver
+        n_steps = solver.n_steps
+        ref_stride = 1 if solver.integrator_code == INT_EULER else 2
+        t_ref = np.arange(ref_stride * n_steps + 1) * (solver.dt / ref_stride)
+        xd, qd = sample_reference(scenario.reference, t_ref)
+        shared = np.ascontiguousarray(scenario.disturbance.sample(t_ref), dtype=float)
+        random_channel = np.zeros(4, dtype=np.int64)
+        hold = np.ones(4)
+        channel_seed = np.zeros(4, dtype=np.int64)
+        nominal_bound = np.zeros(4)
+        for c, name in enumerate(DISTURBANCE_CHANNELS):
+            ch = getattr(scenario.disturbance, name)
+            hold[c] = ch.hold
+            channel_seed[c] = ch.seed
+            nominal_bound[c] = ch.bound if ch.kind != "none" else 0.0
+            if per_sample_disturbance and ch.kind == "random":
+                random_channel[c] = 1
+        return cls(
+            n_steps=n_steps, dt=solver.dt, ref_stride=ref_stride, xd=xd, qd=qd,
+            shared_dist=shared, random_channel=random_channel, hold=hold,
+            channel_seed=channel_seed, nominal_bound=nominal_bound,
+            ff_mode=scenario.controller.feedforward_code, method=solver.integrator_code,
+            min_cable_force=scenario.controller.min_cable_force,
+            divergence_limit=solver.divergence_limit, min_separation=solver.min_separation,
+            settle_fraction=float(settle_fraction), tolerance=float(tolerance),
+            window=float(window), x0=scenario.initial.to_array(),
+            p_nominal=scenario.params.to_array(), gains_nominal=scenario.gains.to_array(),
+            J_r_given=scenario.params.J_r is not None)
+
+
+@dataclass(frozen=True, eq=False)
+class BatchArrays:
+    """Per-sample kernel inputs, each with N rows (C-contiguous float64 unless noted)."""
+
+    x0: np.ndarray  # (N, 24), projected onto the manifold
+    p_ctrl: np.ndarray  # (N, 6)
+    p_plant: np.ndarray  # (N, 6)
+    gains: np.ndarray  # (N, 8)
+    sample_seed: np.ndarray  # (N,) int64
+    bound: np.ndarray  # (N, 4)
+
+    def __len__(self) -> int:
+        return self.x0.shape[0]
+
+    def rows(self, start: int, stop: int) -> BatchArrays:
+        return BatchArrays(*(np.ascontiguousarray(a[start:stop]) for a in (
+            self.x0, self.p_ctrl, self.p_plant, self.gains, self.sample_seed, self.bound)))
+
+
+_AXES = ("x", "y", "z")
+
+
+def initial_states_from_samples(problem: BatchProblem, samples) -> np.ndarray:
+    """The unprojected (N, 24) initial states of a sample table (cable tilts, offsets)."""
+    from twinlift.sampling import tilt_direction
+
+    n = len(samples)
+    x0 = np.tile(problem.x0, (n, 1))
+    for j, start in ((1, Q_1), (2, Q_2)):
+        angle = f"initial.cable_angle_{j}"
+        if angle in samples:
+            azimuth = f"initial.cable_azimuth_{j}"
+            if azimuth not in samples:
+                raise ScenarioError(f"samples: column {angle!r} needs {azimuth!r} too",
+                                    field=azimuth)
+            x0[:, start:start + 3] = tilt_direction(problem.x0[start:start + 3],
+                                                    samples[angle].to_numpy(float),
+                                                    samples[azimuth].to_numpy(float))
+    for name, start in (("x_r", STATE_FIELDS["x_r"]), ("v_r", STATE_FIELDS["v_r"])):
+        cols = [f"initial.{name}_offset.{a}" for a in _AXES]
+        present = [c in samples for c in cols]
+        if any(present):
+            if not all(present):
+                raise ScenarioError(f"samples: offset columns {cols} must come together",
+                                    field=cols[present.index(False)])
+            x0[:, start:start + 3] += samples[cols].to_numpy(float)
+    return x0
+
+
+def _known_column(column: str) -> bool:
+    import re
+
+    params = "|".join(PARAM_FIELDS)
+    gains = "|".join(GAIN_FIELDS)
+    channels = "|".join(DISTURBANCE_CHANNELS)
+    patterns = (rf"(controller\.)?params\.({params})", rf"gains\.({gains})",
+                r"initial\.cable_(angle|azimuth)_[12]", r"initial\.[xv]_r_offset\.[xyz]",
+                rf"disturbance\.({channels})\.bound", r"disturbance\.seed")
+    return any(re.fullmatch(p, column) for p in patterns)
+
+
+def arrays_from_samples(problem: BatchProblem, samples) -> BatchArrays:
+    """Kernel inputs of a sample table (columns of :mod:`twinlift.sampling`)."""
+    from twinlift.sampling import check_samples
+
+    unknown = [c for c in samples.columns if not _known_column(str(c))]
+    if unknown:
+        raise ScenarioError(
+            f"samples: unknown column {unknown[0]!r}; allowed: params.<name>, "
+            f"controller.params.<name>, gains.<name>, initial.cable_angle_<j>, "
+            f"initial.cable_azimuth_<j>, initial.x_r_offset.<x|y|z>, initial.v_r_offset.<x|y|z>, "
+            f"disturbance.<channel>.bound, disturbance.seed", field=str(unknown[0]))
+    check_samples(samples)
+    n = len(samples)
+    p_plant = np.tile(problem.p_nominal, (n, 1))
+    p_ctrl = np.tile(problem.p_nominal, (n, 1))
+    for name, index in PARAM_FIELDS.items():
+        if f"params.{name}" in samples:
+            p_plant[:, index] = samples[f"params.{name}"].to_numpy(float)
+        if f"controller.params.{name}" in samples:
+            p_ctrl[:, index] = samples[f"controller.params.{name}"].to_numpy(float)
+    if not problem.J_r_given:  # J_r omitted in the scenario: the uniform rod's, m_r L_r²/3
+        from twinlift.layout import P_J_R, P_M_R
+
+        for p, prefix in ((p_plant, "params."), (p_ctrl, "controller.params.")):
+            if (f"{prefix}J_r" not in samples
+                    and (f"{prefix}m_r" in samples or f"{prefix}L_r" in samples)):
+                p[:, P_J_R] = p[:, P_M_R] * p[:, P_L_R] ** 2 / 3.0
+    gains = np.tile(problem.gains_nominal, (n, 1))
+    for name, index in GAIN_FIELDS.items():
+        if f"gains.{name}" in samples:
+            gains[:, index] = samples[f"gains.{name}"].to_numpy(float)
+    bound = np.tile(problem.nominal_bound, (n, 1))
+    for c, channel in enumerate(DISTURBANCE_CHANNELS):
+        column = f"disturbance.{channel}.bound"
+        if column in samples:
+            if not problem.random_channel[c]:
+                raise ScenarioError(f"samples: {column} varies, but disturbance.{channel} is not "
+                                    f"a per-sample random channel", field=column)
+            bound[:, c] = samples[column].to_numpy(float)
+    if "disturbance.seed" in samples:
+        seeds = samples["disturbance.seed"].to_numpy(np.int64)
+    else:
+        seeds = np.zeros(n, dtype=np.int64)
+        if problem.random_channel.any():
+            raise ScenarioError("samples: the scenario has random disturbance channels drawn per "
+                                "sample but the table has no 'disturbance.seed' column (or build "
+                                "the problem with per_sample_disturbance=False)",
+                                field="disturbance.seed")
+    x0 = project_states(problem, initial_states_from_samples(problem, samples))
+    return BatchArrays(x0=x0, p_ctrl=np.ascontiguousarray(p_ctrl),
+                       p_plant=np.ascontiguousarray(p_plant), gains=np.ascontiguousarray(gains),
+                       sample_seed=np.ascontiguousarray(seeds), bound=np.ascontiguousarray(bound))
+
+
+def project_states(problem: BatchProblem, x0: np.ndarray) -> np.ndarray:
+    """Each row projected exactly as :func:`twinlift.simulate` projects an initial state."""
+    from twinlift.simulate import project_initial_state
+
+    x0 = np.asarray(x0, dtype=float)
+    out = np.empty_like(x0)
+    nominal = problem.x0
+    projected_nominal = None
+    for i in range(x0.shape[0]):
+        if np.array_equal(x0[i], nominal):  # the common case: one projection for all
+            if projected_nominal is None:
+                projected_nominal = project_initial_state(nominal, warn=False)[0]
+            out[i] = projected_nominal
+        else:
+            out[i] = project_initial_state(x0[i], warn=False)[0]
+    return np.ascontiguousarray(out)
+
+
+@dataclass(frozen=True, eq=False)
+class BatchTraces:
+    """Decimated time series of the traced samples: every ``every``-th time sample.
+
+    ``t`` (m,) s; ``state`` (k, m, 24); ``errors`` (k, m, 8); ``tensions`` (k, m, 2) N;
+    ``thrust`` (k, m, 2) N (``|u_j|``); ``samples`` (k,) the traced sample indices. Rows after a
+    run stopped are NaN.
+    """
+
+    samples: np.ndarray
+    every: int
+    t: np.ndarray
+    state: np.ndarray
+    errors: np.ndarray
+    tensions: np.ndarray
+    thrust: np.ndarray
+
+
+@contextlib.contextmanager
+def numba_threads(threads: int | None):
+    """Temporarily use ``threads`` Numba threads (None: leave as is)."""
+    if threads is None:
+        yield
+        return
+    threads = int(threads)
+    if not 1 <= threads <= numba.config.NUMBA_NUM_THREADS:
+        raise ScenarioError(f"threads = {threads}: allowed 1 .. {numba.config.NUMBA_NUM_THREADS} "
+                            f"(NUMBA_NUM_THREADS)", field="threads")
+    previous = numba.get_num_threads()
+    numba.set_num_threads(threads)
+    try:
+        yield
+    finally:
+        numba.set_num_threads(previous)
+
+
+def lanes_apply(problem: BatchProblem) -> bool:
+    """Whether the structure-of-arrays fast path runs this problem (explicit Euler, exact
+    feed-forward, no per-sample random disturbance channel); else the scenario-per-thread one."""
+    return (problem.method == INT_EULER and problem.ff_mode == FF_EXACT
+            and not problem.random_channel.any())
+
+
+def run_arrays(problem: BatchProblem, arrays: BatchArrays, *, parallel: bool = True,
+               trace_rows: Sequence[int] = (), trace_every: int = 1, lanes: bool | None = None):
+    """Run the kernel on ``arrays``; returns ``(metrics (N, 33), imetrics (N, 6), traces)``.
+
+    ``lanes``: force (True) or forbid (False) the structure-of-arrays Euler kernel; by default
+    it runs whenever :func:`lanes_apply`. Both give the same bits.
+    """
+    n = len(arrays)
+    metrics = np.empty((n, METRIC_SIZE))
+    imetrics = np.zeros((n, IMETRIC_SIZE), dtype=np.int64)
+    trace_slot = np.full(n, -1, dtype=np.int64)
+    trace_rows = [int(r) for r in trace_rows]
+    n_rec = problem.n_steps // trace_every + 1 if trace_rows else 1
+    k = max(1, len(trace_rows))
+    tr_state = np.full((k, n_rec, STATE_SIZE), np.nan)
+    tr_err = np.full((k, n_rec, ERROR_SIZE), np.nan)
+    tr_tension = np.full((k, n_rec, 2), np.nan)
+    tr_thrust = np.full((k, n_rec, 2), np.nan)
+    for slot, row in enumerate(trace_rows):
+        trace_slot[row] = slot
+    if lanes is None:
+        lanes = lanes_apply(problem)
+    elif lanes and not lanes_apply(problem):
+        raise ScenarioError("the lane kernel runs explicit Euler without per-sample random "
+                            "disturbances only", field="lanes")
+    if lanes:
+        lane_kernel = lanes_kernel_parallel if parallel else lanes_kernel_serial
+        lane_kernel(arrays.x0, arrays.p_ctrl, arrays.p_plant, arrays.gains, problem.n_steps,
+                    problem.dt, problem.xd, problem.qd, problem.shared_dist, problem.ff_mode,
+                    problem.min_cable_force, problem.divergence_limit, problem.min_separation,
+                    problem.settle_fraction, problem.tolerance, metrics, imetrics)
+        if not trace_rows:
+            return metrics, imetrics, None
+        # traced rows again through the AoS kernel (the same metrics, bit for bit)
+        rows = np.array(trace_rows, dtype=np.int64)
+        sub = BatchArrays(*(np.ascontiguousarray(a[rows]) for a in (
+            arrays.x0, arrays.p_ctrl, arrays.p_plant, arrays.gains, arrays.sample_seed,
+            arrays.bound)))
+        m, im, traces = run_arrays(problem, sub, parallel=parallel,
+                                   trace_rows=range(len(rows)), trace_every=trace_every,
+                                   lanes=False)
+        metrics[rows] = m
+        imetrics[rows] = im
+        return metrics, imetrics, traces
+    kernel = batch_kernel_parallel if parallel else batch_kernel_serial
+    kernel(arrays.x0, arrays.p_ctrl, arrays.p_plant, arrays.gains, arrays.sample_seed,
+           arrays.bound, problem.n_steps, problem.dt, problem.xd, problem.qd, problem.shared_dist,
+           problem.ref_stride, problem.random_channel, problem.hold, problem.channel_seed,
+           problem.ff_mode, problem.method, problem.min_cable_force, problem.divergence_limit,
+           problem.min_separation, problem.settle_fraction, problem.tolerance, trace_slot,
+           int(trace_every), tr_state, tr_err, tr_tension, tr_thrust, metrics, imetrics)
+    traces = (tr_state, tr_err, tr_tension, tr_thrust) if trace_rows else None
+    return metrics, imetrics, traces
+
+
+def metrics_table(problem: BatchProblem, metrics: np.ndarray, imetrics: np.ndarray, index=None):
+    """The metrics of :func:`run_arrays` as a DataFrame (columns :data:`METRIC_COLUMNS`)."""
+    import pandas as pd
+
+    n = metrics.shape[0]
+    data: dict[str, object] = {}
+    for i, e in enumerate(ERROR_NAMES):
+        data[f"final.{e}"] = metrics[:, M_FINAL + i]
+    for i, e in enumerate(ERROR_NAMES):
+        data[f"max.{e}"] = metrics[:, M_MAX + i]
+    for i, e in enumerate(ERROR_NAMES):
+        data[f"mean.{e}"] = metrics[:, M_MEAN + i]
+    data["tension_min.T1"] = metrics[:, M_TENSION_MIN]
+    data["tension_min.T2"] = metrics[:, M_TENSION_MIN + 1]
+    data["u_peak.u1"] = metrics[:, M_THRUST_PEAK]
+    data["u_peak.u2"] = metrics[:, M_THRUST_PEAK + 1]
+    data["settling_time"] = metrics[:, M_SETTLING]
+    data["tolerance_time"] = metrics[:, M_TOLERANCE_TIME]
+    data["fatal_time"] = metrics[:, M_FATAL_TIME]
+    data["fatal_value"] = metrics[:, M_FATAL_VALUE]
+    data["first_tension_negative_time"] = metrics[:, M_FIRST_NEGATIVE]
+    status = imetrics[:, I_STATUS]
+    data["status"] = pd.Categorical.from_codes(status, categories=["completed", "stopped"])
+    horizon_end = problem.duration - problem.window
+    tol_time = metrics[:, M_TOLERANCE_TIME]
+    with np.errstate(invalid="ignore"):
+        data["converged"] = (status == STATUS_COMPLETED) & (tol_time <= horizon_end + 1e-12)
+    kinds = ["", *(EVENT_KINDS[c][0] for c in sorted(EVENT_KINDS))]
+    codes = imetrics[:, I_FATAL_CODE]
+    lookup = {c: i + 1 for i, c in enumerate(sorted(EVENT_KINDS))}
+    data["fatal_event"] = pd.Categorical.from_codes(
+        np.array([lookup.get(int(c), 0) for c in codes], dtype=np.int64) if n else
+        np.empty(0, dtype=np.int64), categories=kinds)
+    data["fatal_index"] = imetrics[:, I_FATAL_INDEX]
+    data["n_tension_negative"] = imetrics[:, I_N_NEGATIVE]
+    data["n_events"] = imetrics[:, I_N_EVENTS]
+    data["n_samples"] = imetrics[:, I_N_SAMPLES]
+    if index is None:
+        index = pd.RangeIndex(n, name="sample")
+    return pd.DataFrame(data, index=index)
+
+
+def simulate_batch(scenario, samples=None, *, seed: int | None = None, spec=None,
+                   initial_states: np.ndarray | None = None, params: np.ndarray | None = None,
+                   controller_params: np.ndarray | None = None, gains: np.ndarray | None = None,
+                   threads: int | None = None, traces: Sequence[int] | None = None,
+                   trace_every: int = 10, settle_fraction: float | None = None,
+                   tolerance: float | None = None, window: float | None = None,
+                   progress: bool | None = None, block: int = 1024):
+    """Simulate many variants of a scenario in one compiled, parallel kernel; metrics only.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Reduced model, no attitude layer. Shared by all samples: reference, integrator, step,
+        horizon, controller options, deterministic disturbances.
+    samples : int or pandas.DataFrame, optional
+        A number of samples to draw from ``spec`` (default: the scenario's ``[sweep]`` table)
+        with ``seed``, or a table of samples (columns of :mod:`twinlift.sampling`), e.g. the one
+        a sweep stored. Omitted: the arrays below, or the scenario itself once.
+    seed : int, optional
+        Seed of the design (default: the spec's).
+    spec : SweepSpec, optional
+        Overrides the scenario's ``[sweep]`` table.
+    initial_states, params, controller_params, gains : arrays, optional
+        Direct per-sample inputs instead of a table: (N, 24) initial states (projected like
+        :func:`twinlift.simulate` does), (N, 6) plant parameters, (N, 6) controller parameters
+        (default: the nominal ones — a mismatch study when ``params`` differ), (N, 8) gains,
+        in the layouts of :mod:`twinlift.layout`. A (24,), (6,) or (8,) array is shared.
+    threads : int, optional
+        Numba threads for this call (default: all).
+    traces : sequence of int, optional
+        Sample rows (positions) to keep decimated time series for; then returns
+        ``(table, BatchTraces)``.
+    trace_every : int
+        Keep every ``trace_every``-th time sample in the traces.
+    settle_fraction, tolerance, window : float, optional
+        The settling fraction, the convergence tolerance and window (defaults: the spec's,
+        else 0.02, 0.05, 1.0 s).
+    progress : bool, optional
+        A tqdm progress bar over blocks of scenarios (default: when there are several blocks).
+    block : int
+        Scenarios per kernel call (progress and Ctrl-C granularity; results do not depend on it).
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per sample (index ``sample``): the sample's columns, then
+        :data:`METRIC_COLUMNS` (definitions in the module docstring). With ``traces``, the tuple
+        ``(table, BatchTraces)``.
+    """
+    import pandas as pd
+
+    from twinlift.sampling import SweepSpec, draw_samples
+
+    spec_given = spec is not None or getattr(scenario, "sweep", None) is not None
+    if spec is None:
+        spec = getattr(scenario, "sweep", None) or SweepSpec()
+    problem = BatchProblem.from_scenario(
+        scenario,
+        settle_fraction=spec.settle_fraction if settle_fraction is None else settle_fraction,
+        tolerance=spec.tolerance if tolerance is None else tolerance,
+        window=spec.window if window is None else window,
+        per_sample_disturbance=spec.disturbance.seeds == "per-sample")
+    direct = any(a is not None for a in (initial_states, params, controller_params, gains))
+    if direct and samples is not None:
+        raise ScenarioError("give either samples or the arrays initial_states/params/"
+                            "controller_params/gains, not both", field="samples")
+    if direct:
+        arrays = _direct_arrays(problem, initial_states, params, controller_params, gains)
+        table = pd.DataFrame(index=pd.RangeIndex(len(arrays), name="sample"))
+    else:
+        if samples is None:  # the spec's number, or the scenario itself once
+            samples = spec.samples if spec_given else 1
+        if isinstance(samples, int | np.integer):
+            table = draw_samples(spec, int(samples), seed, scenario=scenario)
+        elif isinstance(samples, pd.DataFrame):
+            table = samples
+        else:
+            raise ScenarioError(f"samples: expected a number or a pandas DataFrame, got "
+                                f"{type(samples).__name__}", field="samples")
+        if problem.random_channel.any() and "disturbance.seed" not in table:
+            problem = BatchProblem.from_scenario(
+                scenario, settle_fraction=problem.settle_fraction, tolerance=problem.tolerance,
+                window=problem.window, per_sample_disturbance=False)
+        arrays = arrays_from_samples(problem, table)
+    _warn_if_projected(problem)
+    n = len(arrays)
+    trace_rows = [] if traces is None else [int(r) for r in traces]
+    for r in trace_rows:
+        if not 0 <= r < n:
+            raise ScenarioError(f"traces: row {r} out of range 0 .. {n - 1}", field="traces")
+    if int(trace_every) < 1:
+        raise ScenarioError(f"trace_every = {trace_every}: must be >= 1", field="trace_every")
+    metrics = np.empty((n, METRIC_SIZE))
+    imetrics = np.empty((n, IMETRIC_SIZE), dtype=np.int64)
+    trace_blocks = []
+    bar = None
+    if progress or (progress is None and n > block):
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=n, unit="scenario", desc=getattr(scenario, "name", "batch"),
+                   leave=False)
+    try:
+        with numba_threads(threads):
+            for start in range(0, n, block):
+                stop = min(n, start + block)
+                rows = [r - start for r in trace_rows if start <= r < stop]
+                m, im, tr = run_arrays(problem, arrays.rows(start, stop), trace_rows=rows,
+                                       trace_every=int(trace_every))
+                metrics[start:stop] = m
+                imetrics[start:stop] = im
+                if tr is not None:
+                    trace_blocks.append(([start + r for r in rows], tr))
+                if bar is not None:
+                    bar.update(stop - start)
+    finally:
+        if bar is not None:
+            bar.close()
+    result = table.join(metrics_table(problem, metrics, imetrics, index=table.index)) \
+        if len(table.columns) else metrics_table(problem, metrics, imetrics, index=table.index)
+    if traces is None:
+        return result
+    return result, _collect_traces(problem, trace_rows, trace_blocks, int(trace_every))
+
+
+def _collect_traces(problem, trace_rows, blocks, every) -> BatchTraces:
+    n_rec = problem.n_steps // every + 1
+    k = len(trace_rows)
+    out = [np.full((k, n_rec, w), np.nan) for w in (STATE_SIZE, ERROR_SIZE, 2, 2)]
+    position = {r: i for i, r in enumerate(trace_rows)}
+    for rows, arrays in blocks:
+        for slot, r in enumerate(rows):
+            for target, source in zip(out, arrays, strict=True):
+                target[position[r]] = source[slot]
+    t = np.arange(n_rec) * every * problem.dt
+    return BatchTraces(np.array(trace_rows, dtype=np.int64), every, t, *out)
+
+
+def _per_sample(value, width, n_default, name):
+    a = np.asarray(value, dtype=float)
+    if a.ndim == 1:
+        if a.shape[0] != width:
+            raise ScenarioError(f"{name}: expected shape (N, {width}) or ({width},), got "
+                                f"{a.shape}", field=name)
+        return None, a
+    if a.ndim != 2 or a.shape[1] != width:
+        raise ScenarioError(f"{name}: expected shape (N, {width}) or ({width},), got {a.shape}",
+                            field=name)
+    if not np.all(np.isfinite(a)):
+        raise ScenarioError(f"{name}: non-finite values", field=name)
+    return a.shape[0], a
+
+
+def _direct_arrays(problem, initial_states, params, controller_params, gains) -> BatchArrays:
+    given = {"initial_states": (initial_states, STATE_SIZE, problem.x0),
+             "params": (params, PARAM_SIZE, problem.p_nominal),
+             "controller_params": (controller_params, PARAM_SIZE, problem.p_nominal),
+             "gains": (gains, GAIN_SIZE, problem.gains_nominal)}
+    sizes = {}
+    values = {}
+    for name, (value, width, default) in given.items():
+        if value is None:
+            values[name] = default
+            continue
+        rows, values[name] = _per_sample(value, width, None, name)
+        if rows is not None:
+            sizes[name] = rows
+    if len(set(sizes.values())) > 1:
+        raise ScenarioError(f"per-sample arrays disagree on N: {sizes}", field=next(iter(sizes)))
+    n = next(iter(sizes.values())) if sizes else 1
+
+    def rows(a):
+        return np.ascontiguousarray(np.broadcast_to(a, (n, a.shape[-1])), dtype=float)
+
+    p_plant, p_ctrl, g = rows(values["params"]), rows(values["controller_params"]), rows(
+        values["gains"])
+    for name, a in (("params", p_plant), ("controller_params", p_ctrl)):
+        if np.any(a[:, [0, 1, 2, 3, 4]] <= 0) or np.any(a[:, 5] < 0):
+            i = int(np.argmax(np.any(a[:, :5] <= 0, axis=1) | (a[:, 5] < 0)))
+            raise ScenarioError(f"{name}[{i}] = {a[i].tolist()}: masses, lengths and J_r must be "
+                                f"> 0 and g >= 0", field=name)
+    if np.any(g <= 0):
+        i = int(np.argmax(np.any(g <= 0, axis=1)))
+        raise ScenarioError(f"gains[{i}] = {g[i].tolist()}: every gain must be > 0",
+                            field="gains")
+    x0 = project_states(problem, rows(values["initial_states"]))
+    if problem.random_channel.any():
+        raise ScenarioError("random disturbance channels need per-sample seeds: use a samples "
+                            "table with a 'disturbance.seed' column", field="disturbance")
+    return BatchArrays(x0=x0, p_ctrl=p_ctrl, p_plant=p_plant, gains=g,
+                       sample_seed=np.zeros(n, dtype=np.int64),
+                       bound=np.tile(problem.nominal_bound, (n, 1)))
+
+
+def _warn_if_projected(problem: BatchProblem) -> None:
+    from twinlift.simulate import project_initial_state
+
+    project_initial_state(problem.x0, warn=True)  # the scenario's own data, once per call
+
+
+# =============================================================================================
+# one sample as a scenario of its own (re-run alone with `twinlift run`)
+# =============================================================================================
+
+
+def sample_scenario(scenario, samples, row: int):
+    """The scenario of sample ``row`` (position) of a table, for :func:`twinlift.simulate`.
+
+    Returns ``(scenario, notes)``. ``notes`` is empty when ``simulate`` on the returned
+    scenario reproduces the sample exactly; otherwise it says why not: the controller's
+    parameters differ from the plant's (a Scenario has one parameter set: the plant's is
+    written), or the disturbance is a per-sample counter-based realisation.
+    """
+    from twinlift.sampling import DISTURBANCE_CHANNELS as channels
+
+    problem = BatchProblem.from_scenario(scenario)
+    one = samples.iloc[[row]]
+    x0 = initial_states_from_samples(problem, one)[0]
+    changes: dict[str, object] = {}
+    notes: list[str] = []
+    for name in PARAM_FIELDS:
+        column = f"params.{name}"
+        if column in one:
+            changes[column] = float(one[column].iloc[0])
+        ctrl = f"controller.params.{name}"
+        plant = float(one[column].iloc[0]) if column in one else None
+        ctrl_value = float(one[ctrl].iloc[0]) if ctrl in one else None
+        if plant is not None and ctrl_value != plant:
+            used = (ctrl_value if ctrl_value is not None
+                    else float(problem.p_nominal[PARAM_FIELDS[name]]))
+            notes.append(f"the controller used {name} = {used!r} (the plant's {plant!r} is "
+                         f"written): plant-controller mismatch is not expressible in one scenario")
+    # an omitted J_r stays omitted: the scenario resolves it to m_r L_r²/3, as the batch does
+    for name in GAIN_FIELDS:
+        if f"gains.{name}" in one:
+            changes[f"gains.{name}"] = float(one[f"gains.{name}"].iloc[0])
+    for name, start in STATE_FIELDS.items():
+        changes[f"initial.{name}"] = [float(v) for v in x0[start:start + 3]]
+    for channel in channels:
+        column = f"disturbance.{channel}.bound"
+        if column in one:
+            changes[column] = float(one[column].iloc[0])
+    if "disturbance.seed" in one and any(
+            getattr(scenario.disturbance, ch).kind == "random" for ch in channels):
+        notes.append(f"random disturbances use the per-sample counter-based realisation with "
+                     f"disturbance.seed = {int(one['disturbance.seed'].iloc[0])}; "
+                     f"twinlift run draws the scenario's own realisation instead")
+    index = samples.index[row]
+    changes["name"] = f"{scenario.name}-sample-{index}"
+    changes["description"] = (f"sample {index} of a sweep of {scenario.name!r}"
+                              + ("; " + "; ".join(notes) if notes else ""))
+    data = scenario.to_dict()
+    data.pop("sweep", None)
+    from twinlift.scenario import Scenario
+
+    base = Scenario.from_dict(data)
+    return base.replace(changes), notes

@@ -1,0 +1,767 @@
+"""``twinlift sweep``: randomized scenarios in chunks, in-process or on a Dask cluster, resumable.
+
+A sweep draws N samples of a scenario's ``[sweep]`` specification (:mod:`twinlift.sampling`),
+cuts them into chunks of ``chunk_size`` consecutive sample indices, runs each chunk through the
+batch kernel (:mod:`twinlift.batch`) and writes it to ``OUT/chunks/`` as soon as it is done.
+Chunks are fixed by sample index, so the table does not depend on the number of workers or
+threads, nor on the chunk size (each sample is computed alone by one thread: tested).
+
+Engines: in-process on all cores (default); ``workers=K`` starts a ``LocalCluster`` of K worker
+processes on the loopback interface; ``scheduler="tcp://HOST:PORT"`` uses an existing cluster.
+Each chunk is a Dask task submitted with ``retries`` (a task that raises is retried) and a worker
+that dies mid-chunk has its chunks rescheduled by the scheduler
+(``distributed.scheduler.allowed-failures``, default 3). The client alone writes results, one
+file per chunk index, so every sample is stored exactly once whatever was retried.
+
+Output folder::
+
+    sweep.h5              /samples and /metrics tables (one dataset per column), attrs: the
+                          scenario TOML, seed, sizes, status ("completed" or "partial")
+    sweep.json            summary: fraction converged, quantiles, fatal events, worst cases
+    worst/*.toml          each worst case as a scenario of its own (``twinlift run`` it)
+    *.png                 convergence vs initial cable-angle error, vs parameter error;
+                          histogram of settling times
+    manifest.json         what was asked (scenario, spec, N, seed, chunk size): checked on resume
+    samples.h5            the samples, written first
+    chunks/chunk-*.npz    finished chunks (the resume state)
+
+Ctrl-C keeps every finished chunk and writes a partial ``sweep.h5``/``sweep.json``;
+``resume=True`` (``--resume``) continues from the folder without redoing finished chunks.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import math
+import os
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from twinlift.batch import (
+    IMETRIC_SIZE,
+    METRIC_SIZE,
+    BatchProblem,
+    arrays_from_samples,
+    metrics_table,
+    run_arrays,
+    sample_scenario,
+)
+from twinlift.errors import ScenarioError
+from twinlift.layout import ERROR_NAMES
+
+EXIT_OK = 0
+EXIT_FAILED = 1
+EXIT_BAD_INPUT = 2
+EXIT_INTERRUPTED = 130
+
+MANIFEST_VERSION = 1
+QUANTILES = (0.05, 0.25, 0.5, 0.75, 0.95, 0.99)
+
+
+@dataclass
+class SweepOutcome:
+    """What :func:`run_sweep` did: the table (finished samples), status and where it wrote."""
+
+    table: object  # pandas.DataFrame: samples joined with metrics, finished samples only
+    status: str  # "completed" or "interrupted"
+    out: Path
+    summary: dict
+    chunks_run: list[int] = field(default_factory=list)  # chunk indices computed by this call
+    chunks_reused: list[int] = field(default_factory=list)  # found on disk (resume)
+
+
+# ------------------------------------------------------------------------------------------------
+# the unit of work (runs in the client process or on a Dask worker)
+# ------------------------------------------------------------------------------------------------
+
+
+def run_chunk(problem: BatchProblem, samples, parallel: bool | None = None,
+              threads: int | None = None):
+    """Metrics of one chunk of samples: ``(metrics (n, 33), imetrics (n, 6))``.
+
+    On a Dask worker running several tasks at once (``nthreads > 1``) the serial kernel is used
+    (parallelism comes from the worker's threads); with one task thread, the parallel kernel
+    uses ``threads`` Numba threads (default: all of the process's).
+    """
+    from twinlift.batch import numba_threads
+
+    if parallel is None:
+        parallel = True
+        try:
+            from distributed import get_worker
+
+            parallel = get_worker().state.nthreads <= 1
+        except (ImportError, ValueError, AttributeError):
+            pass
+    arrays = arrays_from_samples(problem, samples)
+    with numba_threads(threads):
+        metrics, imetrics, _ = run_arrays(problem, arrays, parallel=parallel)
+    return metrics, imetrics
+
+
+# ------------------------------------------------------------------------------------------------
+# tables in HDF5 (h5py: no extra dependency)
+# ------------------------------------------------------------------------------------------------
+
+
+def write_table(group, table) -> None:
+    """One dataset per column (categoricals as int codes + a ``categories`` attribute)."""
+    import pandas as pd
+
+    group.attrs["columns"] = json.dumps([str(c) for c in table.columns])
+    group.create_dataset("index", data=np.asarray(table.index, dtype=np.int64))
+    for i, column in enumerate(table.columns):
+        values = table[column]
+        name = f"c{i:04d}"
+        if isinstance(values.dtype, pd.CategoricalDtype):
+            ds = group.create_dataset(name, data=values.cat.codes.to_numpy(np.int64))
+            ds.attrs["categories"] = json.dumps([str(c) for c in values.cat.categories])
+        else:
+            ds = group.create_dataset(name, data=values.to_numpy())
+        ds.attrs["name"] = str(column)
+
+
+def read_table(group):
+    import pandas as pd
+
+    columns = json.loads(group.attrs["columns"])
+    data = {}
+    for i, column in enumerate(columns):
+        ds = group[f"c{i:04d}"]
+        values = ds[()]
+        if "categories" in ds.attrs:
+            categories = json.loads(ds.attrs["categories"])
+            values = pd.Categorical.from_codes(values, categories=categories)
+        data[column] = values
+    return pd.DataFrame(data, index=pd.Index(group["index"][()], name="sample"))
+
+
+def load_sweep(path: str | Path):
+    """The table of a ``sweep.h5`` (samples joined with metrics) and its attributes."""
+    import h5py
+
+    path = Path(path)
+    if path.is_dir():
+        path = path / "sweep.h5"
+    with h5py.File(path, "r") as f:
+        samples = read_table(f["samples"])
+        metrics = read_table(f["metrics"])
+        attrs = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()}
+    table = samples.join(metrics) if len(samples.columns) else metrics
+    return table, attrs
+
+
+def _write_samples(path: Path, samples) -> None:
+    import h5py
+
+    tmp = path.with_suffix(".tmp")
+    with h5py.File(tmp, "w") as f:
+        write_table(f.create_group("samples"), samples)
+    os.replace(tmp, path)
+
+
+def _read_samples(path: Path):
+    import h5py
+
+    with h5py.File(path, "r") as f:
+        return read_table(f["samples"])
+
+
+# ------------------------------------------------------------------------------------------------
+# the sweep
+# ------------------------------------------------------------------------------------------------
+
+
+def _digest(obj) -> str:
+    return hashlib.sha256(json.dumps(obj, sort_keys=True, default=str).encode()).hexdigest()
+
+
+def _samples_digest(samples) -> str:
+    h = hashlib.sha256()
+    for column in samples.columns:
+        h.update(str(column).encode())
+        h.update(np.ascontiguousarray(samples[column].to_numpy()).tobytes())
+    return h.hexdigest()
+
+
+def _chunk_path(out: Path, c: int) -> Path:
+    return out / "chunks" / f"chunk-{c:06d}.npz"
+
+
+def _save_chunk(out: Path, c: int, start: int, stop: int, metrics, imetrics) -> None:
+    path = _chunk_path(out, c)
+    tmp = path.with_name(path.name + ".tmp.npz")
+    np.savez(tmp, start=start, stop=stop, metrics=metrics, imetrics=imetrics)
+    os.replace(tmp, path)  # atomic: a chunk file is either complete or absent
+
+
+def _load_chunk(out: Path, c: int, start: int, stop: int):
+    with np.load(_chunk_path(out, c)) as data:
+        if int(data["start"]) != start or int(data["stop"]) != stop:
+            raise ScenarioError(f"{_chunk_path(out, c)}: holds samples {int(data['start'])}.."
+                                f"{int(data['stop'])}, expected {start}..{stop}",
+                                field="--resume")
+        return data["metrics"], data["imetrics"]
+
+
+def _finished_chunks(out: Path) -> set[int]:
+    folder = out / "chunks"
+    if not folder.is_dir():
+        return set()
+    done = set()
+    for p in folder.glob("chunk-*.npz"):
+        stem = p.name[len("chunk-"):-len(".npz")]
+        if stem.isdigit():
+            done.add(int(stem))
+    return done
+
+
+def run_sweep(scenario, *, samples: int | None = None, seed: int | None = None, spec=None,
+              out: str | Path = "out/sweep", workers: int | None = None,
+              scheduler: str | None = None, client=None, chunk_size: int | None = None,
+              resume: bool = False, progress: bool = True, threads: int | None = None,
+              retries: int = 3, worst: int = 5, figures: bool = True,
+              connect_timeout: float = 20.0) -> SweepOutcome:
+    """Run (or resume) a sweep of ``scenario``; write the output folder; return the outcome.
+
+    ``samples``, ``seed``, ``chunk_size`` default to the spec's (the scenario's ``[sweep]``
+    table, or ``spec``); on resume the chunk size defaults to the one on disk. ``client``: an
+    existing ``distributed.Client`` (else ``scheduler`` or ``workers``, else in-process);
+    ``connect_timeout`` (s) bounds the wait for a ``scheduler``; ``retries`` is passed to every
+    chunk's task.
+    Ctrl-C returns with ``status = "interrupted"`` after saving what is done.
+    """
+    from twinlift.sampling import SweepSpec, draw_samples
+
+    spec = spec or getattr(scenario, "sweep", None) or SweepSpec()
+    n = spec.samples if samples is None else int(samples)
+    seed = spec.seed if seed is None else int(seed)
+    out = Path(out)
+    manifest_path = out / "manifest.json"
+    old = None
+    if manifest_path.exists():
+        old = json.loads(manifest_path.read_text())
+    if chunk_size is None:
+        chunk_size = int(old["chunk_size"]) if (resume and old) else spec.chunk_size
+    if chunk_size <= 0:
+        raise ScenarioError(f"chunk_size = {chunk_size}: must be a positive integer",
+                            field="--chunk-size")
+    if workers is not None and workers <= 0:
+        raise ScenarioError(f"workers = {workers}: must be a positive integer", field="--workers")
+    if workers is not None and scheduler is not None:
+        raise ScenarioError("give --workers (a local cluster) or --scheduler (an existing one), "
+                            "not both", field="--workers")
+    problem = BatchProblem.from_scenario(
+        scenario, settle_fraction=spec.settle_fraction, tolerance=spec.tolerance,
+        window=spec.window, per_sample_disturbance=spec.disturbance.seeds == "per-sample")
+    table = draw_samples(spec, n, seed, scenario=scenario)
+    if problem.random_channel.any() and "disturbance.seed" not in table:
+        problem = BatchProblem.from_scenario(scenario, settle_fraction=spec.settle_fraction,
+                                             tolerance=spec.tolerance, window=spec.window,
+                                             per_sample_disturbance=False)
+    base = scenario.to_dict()
+    base.pop("sweep", None)
+    manifest = {"version": MANIFEST_VERSION, "samples": n, "seed": seed,
+                "chunk_size": int(chunk_size), "scenario": base,
+                "spec": spec.model_dump(mode="json"), "samples_sha256": _samples_digest(table)}
+    done_on_disk = _finished_chunks(out)
+    if old is not None and (resume or done_on_disk):
+        if not resume:
+            raise ScenarioError(f"{out} already holds a sweep ({len(done_on_disk)} finished "
+                                f"chunks): pass --resume to continue it, or choose another --out",
+                                field="--out")
+        differences = [k for k in ("version", "samples", "seed", "chunk_size", "scenario", "spec",
+                                   "samples_sha256") if _digest(old.get(k)) != _digest(manifest[k])]
+        if differences:
+            raise ScenarioError(f"--resume: {out} holds a different sweep (differs in "
+                                f"{', '.join(differences)}); use the same scenario and options, "
+                                f"or another --out", field="--resume")
+    elif done_on_disk and not resume:
+        raise ScenarioError(f"{out}/chunks holds finished chunks but no manifest: choose "
+                            f"another --out", field="--out")
+    (out / "chunks").mkdir(parents=True, exist_ok=True)
+    if old is None or not resume:
+        manifest_path.write_text(json.dumps(manifest, indent=1) + "\n")
+        _write_samples(out / "samples.h5", table)
+
+    n_chunks = math.ceil(n / chunk_size)
+    bounds = [(c * chunk_size, min(n, (c + 1) * chunk_size)) for c in range(n_chunks)]
+    reused = sorted(c for c in done_on_disk if c < n_chunks) if resume else []
+    todo = [c for c in range(n_chunks) if c not in set(reused)]
+    started = time.perf_counter()
+    computed: list[int] = []
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=n, initial=sum(bounds[c][1] - bounds[c][0] for c in reused),
+                   unit="sample", desc=f"sweep {scenario.name}", smoothing=0.1)
+
+    def finish(c, metrics, imetrics):
+        start, stop = bounds[c]
+        _save_chunk(out, c, start, stop, metrics, imetrics)
+        computed.append(c)
+        if bar is not None:
+            bar.update(stop - start)
+
+    status = "completed"
+    try:
+        if todo:
+            if client is None and scheduler is None and workers is None:
+                for c in todo:
+                    start, stop = bounds[c]
+                    finish(c, *run_chunk(problem, table.iloc[start:stop], parallel=True,
+                                         threads=threads))
+            else:
+                _run_on_dask(problem, table, bounds, todo, finish, client=client,
+                             scheduler=scheduler, workers=workers, retries=retries,
+                             threads=threads, connect_timeout=connect_timeout)
+    except KeyboardInterrupt:
+        status = "interrupted"
+    finally:
+        if bar is not None:
+            bar.close()
+    elapsed = time.perf_counter() - started
+    return _assemble(scenario, problem, table, bounds, out, status, computed, reused, elapsed,
+                     worst=worst, figures=figures, seed=seed, spec=spec)
+
+
+def _run_on_dask(problem, table, bounds, todo, finish, *, client, scheduler, workers, retries,
+                 threads, connect_timeout):
+    import distributed
+
+    own_cluster = own_client = None
+    try:
+        if client is None:
+            if scheduler is not None:
+                try:
+                    client = own_client = distributed.Client(scheduler,
+                                                             timeout=f"{connect_timeout}s")
+                except (OSError, TimeoutError) as exc:
+                    raise SweepFailed(f"cannot reach the Dask scheduler at {scheduler}: {exc}") \
+                        from None
+            else:
+                import logging
+
+                per_worker = max(1, (os.cpu_count() or 1) // workers)
+                own_cluster = distributed.LocalCluster(
+                    n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
+                    dashboard_address=None, silence_logs=logging.ERROR,
+                    env={"NUMBA_NUM_THREADS": str(per_worker), "OMP_NUM_THREADS": "1"})
+                client = own_client = distributed.Client(own_cluster)
+                threads = threads or per_worker
+        [problem_future] = client.scatter([problem], broadcast=True, hash=False)
+        token = hashlib.sha256(os.urandom(16)).hexdigest()[:12]
+        futures = {}
+        for c in todo:
+            start, stop = bounds[c]
+            future = client.submit(run_chunk, problem_future, table.iloc[start:stop], None,
+                                   threads, key=f"twinlift-chunk-{token}-{c:06d}",
+                                   retries=retries, pure=False)
+            futures[future] = c
+        seen = set()
+        try:
+            for future in distributed.as_completed(futures):
+                c = futures[future]
+                if c in seen:  # cannot happen with unique keys; kept as the exactly-once guard
+                    continue
+                try:
+                    metrics, imetrics = future.result()
+                except Exception as exc:  # KilledWorker after allowed-failures, or a bug
+                    raise SweepFailed(f"chunk {c} failed on the cluster: "
+                                      f"{type(exc).__name__}: {exc}") from exc
+                seen.add(c)
+                finish(c, metrics, imetrics)
+        finally:
+            client.cancel(list(futures))
+    finally:
+        if own_client is not None:
+            own_client.close()
+        if own_cluster is not None:
+            own_cluster.close()
+
+
+class SweepFailed(RuntimeError):
+    """The engine could not complete the sweep (scheduler unreachable, chunk failed for good)."""
+
+
+# ------------------------------------------------------------------------------------------------
+# assembling the table, the summary, worst cases, figures
+# ------------------------------------------------------------------------------------------------
+
+
+def _assemble(scenario, problem, table, bounds, out, status, computed, reused, elapsed, *,
+              worst, figures, seed, spec) -> SweepOutcome:
+    import h5py
+
+    done = sorted(set(computed) | set(reused))
+    pieces_m, pieces_i, rows = [], [], []
+    for c in done:
+        start, stop = bounds[c]
+        m, im = _load_chunk(out, c, start, stop)
+        pieces_m.append(m)
+        pieces_i.append(im)
+        rows.extend(range(start, stop))
+    metrics = np.concatenate(pieces_m) if pieces_m else np.empty((0, METRIC_SIZE))
+    imetrics = np.concatenate(pieces_i) if pieces_i else np.empty((0, IMETRIC_SIZE), np.int64)
+    samples = table.iloc[rows]
+    result = metrics_table(problem, metrics, imetrics, index=samples.index)
+    full = samples.join(result) if len(samples.columns) else result
+    complete = len(rows) == len(table)
+    if status == "completed" and not complete:
+        status = "interrupted"
+    summary = summarize(full, problem, scenario)
+    summary.update({"status": status, "samples": len(table), "samples_done": len(rows),
+                    "chunks_total": len(bounds), "chunks_done": len(done),
+                    "chunks_run_now": len(computed), "chunks_reused": len(reused),
+                    "seed": seed, "method": spec.method, "chunk_size": bounds[0][1] - bounds[0][0]
+                    if bounds else 0, "elapsed_s": elapsed,
+                    "scenario_steps_per_s": (sum(bounds[c][1] - bounds[c][0] for c in computed)
+                                             * problem.n_steps / elapsed) if elapsed > 0 else None,
+                    "convergence_criterion": (
+                        f"completed without a fatal event, and every error norm <= "
+                        f"{problem.tolerance} during the final {problem.window} s")})
+    summary["worst"] = _write_worst(scenario, full, out, worst)
+    tmp = out / "sweep.h5.tmp"
+    with h5py.File(tmp, "w") as f:
+        write_table(f.create_group("samples"), samples)
+        write_table(f.create_group("metrics"), result)
+        f.attrs["status"] = "completed" if status == "completed" else "partial"
+        f.attrs["scenario_toml"] = _scenario_without_sweep(scenario).to_toml()
+        f.attrs["spec"] = json.dumps(spec.model_dump(mode="json"))
+        f.attrs["seed"] = seed
+        f.attrs["samples"] = len(table)
+        f.attrs["samples_done"] = len(rows)
+        from twinlift import __version__
+
+        f.attrs["twinlift_version"] = __version__
+    os.replace(tmp, out / "sweep.h5")
+    if figures and len(full):
+        summary["figures"] = [p.name for p in sweep_figures(full, problem, scenario, out)]
+    (out / "sweep.json").write_text(json.dumps(summary, indent=2, default=_json_default) + "\n")
+    return SweepOutcome(table=full, status=status, out=out, summary=summary,
+                        chunks_run=sorted(computed), chunks_reused=list(reused))
+
+
+def _json_default(v):
+    if isinstance(v, np.integer):
+        return int(v)
+    if isinstance(v, np.floating):
+        return None if not np.isfinite(v) else float(v)
+    if isinstance(v, np.bool_):
+        return bool(v)
+    raise TypeError(type(v).__name__)
+
+
+def _finite_or_none(v) -> float | None:
+    v = float(v)
+    return v if math.isfinite(v) else None
+
+
+def final_error_magnitude(table) -> np.ndarray:
+    """``|z(T)|``: the norm of the 8 final error norms of each row."""
+    return np.sqrt(np.sum(table[[f"final.{e}" for e in ERROR_NAMES]].to_numpy() ** 2, axis=1))
+
+
+def summarize(table, problem, scenario) -> dict:
+    """Fractions, quantiles and event counts of a finished (part of a) sweep table."""
+    n = len(table)
+    out: dict = {"scenario": scenario.name, "n": n}
+    if n == 0:
+        return out
+    converged = table["converged"].to_numpy(bool)
+    out["fraction_converged"] = float(converged.mean())
+    out["n_converged"] = int(converged.sum())
+    out["n_stopped"] = int((table["status"] == "stopped").sum())
+    out["fatal_events"] = {str(k): int(v) for k, v in
+                           table["fatal_event"].value_counts().items() if str(k) and v}
+    out["n_with_negative_tension"] = int((table["n_tension_negative"] > 0).sum())
+
+    def quantiles(values):
+        values = np.asarray(values, dtype=float)
+        values = values[np.isfinite(values)]
+        if values.size == 0:
+            return None
+        q = {f"q{int(round(100 * p)):02d}": float(np.quantile(values, p)) for p in QUANTILES}
+        q["max"] = float(values.max())
+        q["n"] = int(values.size)
+        return q
+
+    out["final_error_quantiles"] = {e: quantiles(table[f"final.{e}"]) for e in ERROR_NAMES}
+    out["final_error_magnitude_quantiles"] = quantiles(final_error_magnitude(table))
+    out["settling_time_quantiles"] = quantiles(table["settling_time"])
+    out["n_never_settled"] = int(np.isnan(table["settling_time"].to_numpy(float)).sum())
+    out["tension_min_quantiles"] = quantiles(
+        np.minimum(table["tension_min.T1"], table["tension_min.T2"]))
+    out["u_peak_quantiles"] = quantiles(np.maximum(table["u_peak.u1"], table["u_peak.u2"]))
+    return out
+
+
+def _worst_order(table) -> np.ndarray:
+    """Row positions, worst first: not converged before converged, then by ``|z(T)|``."""
+    magnitude = final_error_magnitude(table)
+    magnitude = np.where(np.isfinite(magnitude), magnitude, np.inf)
+    converged = table["converged"].to_numpy(bool)
+    stopped = (table["status"] == "stopped").to_numpy(bool)
+    return np.lexsort((-magnitude, ~stopped, converged))
+
+
+def _scenario_without_sweep(scenario):
+    if getattr(scenario, "sweep", None) is None:
+        return scenario
+    from twinlift.scenario import Scenario
+
+    data = scenario.to_dict()
+    data.pop("sweep", None)
+    return Scenario.from_dict(data)
+
+
+def _write_worst(scenario, table, out: Path, k: int) -> list[dict]:
+    folder = out / "worst"
+    if folder.is_dir():
+        for old in folder.glob("*.toml"):
+            old.unlink()
+    if k <= 0 or len(table) == 0:
+        return []
+    folder.mkdir(exist_ok=True)
+    sample_columns = [c for c in table.columns if c.startswith(
+        ("params.", "controller.params.", "gains.", "initial.", "disturbance."))]
+    entries = []
+    magnitude = final_error_magnitude(table)
+    for pos in _worst_order(table)[:k]:
+        row = table.iloc[pos]
+        index = int(table.index[pos])
+        one, notes = sample_scenario(scenario, table[sample_columns], int(pos))
+        path = folder / f"sample-{index:06d}.toml"
+        path.write_text(one.to_toml())
+        entries.append({
+            "sample": index, "status": str(row["status"]), "converged": bool(row["converged"]),
+            "final_error_magnitude": _finite_or_none(magnitude[pos]),
+            "fatal_event": str(row["fatal_event"]) or None,
+            "fatal_time": _finite_or_none(row["fatal_time"]),
+            "final": {e: _finite_or_none(row[f"final.{e}"]) for e in ERROR_NAMES},
+            "settling_time": _finite_or_none(row["settling_time"]),
+            "sample_values": {c: (int(row[c]) if c == "disturbance.seed" else float(row[c]))
+                              for c in sample_columns},
+            "scenario_toml": str(path.relative_to(out)),
+            "rerun": f"twinlift run {path}", "reproducible_with_run": not notes,
+            "notes": notes})
+    return entries
+
+
+def sweep_figures(table, problem, scenario, out: Path) -> list[Path]:
+    """Convergence vs initial cable-angle error and vs parameter error; settling histogram."""
+    from matplotlib.figure import Figure
+
+    paths = []
+    converged = table["converged"].to_numpy(bool)
+    magnitude = final_error_magnitude(table)
+    angle_cols = [c for c in table.columns if c.startswith("initial.cable_angle_")]
+
+    def scatter(ax, x, label):
+        ax.scatter(x[converged], magnitude[converged], s=6, c="tab:blue", label="converged")
+        ax.scatter(x[~converged], np.where(np.isfinite(magnitude[~converged]),
+                                           magnitude[~converged], np.nan),
+                   s=10, c="tab:red", marker="x", label="not converged")
+        ax.set_xlabel(label)
+        ax.set_yscale("log")
+        ax.grid(True, alpha=0.3)
+        edges = np.linspace(np.nanmin(x), np.nanmax(x), 11)
+        if edges[-1] > edges[0]:
+            which = np.clip(np.digitize(x, edges) - 1, 0, 9)
+            frac = [converged[which == b].mean() if np.any(which == b) else np.nan
+                    for b in range(10)]
+            twin = ax.twinx()
+            twin.plot(0.5 * (edges[1:] + edges[:-1]), frac, "k.-", lw=1, label="fraction")
+            twin.set_ylim(-0.05, 1.05)
+            twin.set_ylabel("fraction converged")
+
+    if angle_cols:
+        angle = np.degrees(table[angle_cols].to_numpy(float).max(axis=1))
+        fig = Figure(figsize=(6.4, 4.2), layout="constrained")
+        ax = fig.add_subplot()
+        scatter(ax, angle, "initial cable-angle error, max over cables (deg)")
+        ax.set_ylabel("final error |z(T)|")
+        ax.legend(loc="upper left", fontsize=8)
+        ax.set_title(f"{scenario.name}: convergence vs initial cable-angle error")
+        paths.append(out / "convergence_vs_cable_angle.png")
+        fig.savefig(paths[-1], dpi=120)
+    param_cols = [c for c in table.columns if c.startswith(("params.", "gains."))]
+    if param_cols:
+        from twinlift.layout import GAIN_FIELDS, PARAM_FIELDS
+
+        k = len(param_cols)
+        cols = min(3, k)
+        rows = math.ceil(k / cols)
+        fig = Figure(figsize=(4.2 * cols, 3.4 * rows), layout="constrained")
+        for i, column in enumerate(param_cols):
+            group, name = column.split(".", 1)
+            nominal = (problem.p_nominal[PARAM_FIELDS[name]] if group == "params"
+                       else problem.gains_nominal[GAIN_FIELDS[name]])
+            ax = fig.add_subplot(rows, cols, i + 1)
+            rel = 100.0 * (table[column].to_numpy(float) / nominal - 1.0)
+            scatter(ax, rel, f"{column}: error vs nominal (%)")
+            if i % cols == 0:
+                ax.set_ylabel("final error |z(T)|")
+        fig.suptitle(f"{scenario.name}: convergence vs parameter error"
+                     + (" (plant only: the controller keeps the nominal values)"
+                        if any(c.startswith("params.") and f"controller.{c}" not in table
+                               for c in param_cols) else ""))
+        paths.append(out / "convergence_vs_parameter.png")
+        fig.savefig(paths[-1], dpi=120)
+    settling = table["settling_time"].to_numpy(float)
+    fig = Figure(figsize=(6.4, 4.0), layout="constrained")
+    ax = fig.add_subplot()
+    finite = settling[np.isfinite(settling)]
+    if finite.size:
+        ax.hist(finite, bins=min(50, max(10, finite.size // 20)), color="tab:blue")
+    ax.set_xlabel(f"settling time (s), |z| <= {problem.settle_fraction:g} max|z|")
+    ax.set_ylabel("samples")
+    ax.set_title(f"{scenario.name}: settling times ({settling.size - finite.size} of "
+                 f"{settling.size} never settle)")
+    paths.append(out / "settling_times.png")
+    fig.savefig(paths[-1], dpi=120)
+    return paths
+
+
+# ------------------------------------------------------------------------------------------------
+# command line
+# ------------------------------------------------------------------------------------------------
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"{text!r}: must be a positive integer")
+    return value
+
+
+def _seed(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"{text!r}: must be >= 0")
+    return value
+
+
+def add_sweep_parser(subparsers) -> argparse.ArgumentParser:
+    """Add ``twinlift sweep`` to the CLI's subparsers; returns the new parser."""
+    p = subparsers.add_parser(
+        "sweep", help="randomized scenarios of a scenario's [sweep] table, in-process or on Dask",
+        description="Draw --samples samples of the scenario's [sweep] table (see docs/sweeps.md), "
+                    "simulate each (reduced model), and write sweep.h5, sweep.json, worst-case "
+                    "scenarios and figures to --out. Exit 0 when the sweep ran (whatever the "
+                    "samples did), 1 when it could not complete, 2 on bad input, 130 on Ctrl-C "
+                    "(finished chunks are kept: --resume continues).")
+    p.add_argument("scenario", type=Path, help="scenario TOML file (with a [sweep] table)")
+    p.add_argument("--samples", type=_positive_int, help="number of samples (default: the "
+                   "[sweep] table's samples)")
+    p.add_argument("--seed", type=_seed, help="seed of the design (default: the table's seed)")
+    p.add_argument("--workers", type=_positive_int,
+                   help="start a local Dask cluster of K worker processes (loopback)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="use an existing Dask cluster, e.g. tcp://10.0.0.5:8786")
+    p.add_argument("--chunk-size", type=_positive_int, dest="chunk_size",
+                   help="samples per chunk (default: the table's chunk_size, 256)")
+    p.add_argument("--out", type=Path, default=None,
+                   help="output folder (default out/sweep-<name>)")
+    p.add_argument("--resume", action="store_true",
+                   help="continue the sweep in --out, skipping finished chunks")
+    p.add_argument("--worst", type=int, default=5, help="worst cases to keep as scenarios")
+    p.add_argument("--no-figures", action="store_true", help="skip the figures")
+    p.add_argument("--quiet", action="store_true", help="no progress bar, short summary")
+    return p
+
+
+def _print_summary(summary: dict, out: Path, quiet: bool) -> None:
+    n = summary.get("n", 0)
+    if n == 0:
+        print(f"no samples finished; output in {out}/")
+        return
+    line = (f"{summary['n']} of {summary['samples']} samples: "
+            f"{100 * summary['fraction_converged']:.1f}% converged, "
+            f"{summary['n_stopped']} stopped")
+    if summary.get("fatal_events"):
+        line += " (" + ", ".join(f"{k}: {v}" for k, v in summary["fatal_events"].items()) + ")"
+    print(line)
+    if quiet:
+        return
+    q = summary["final_error_quantiles"]
+    print("final error norms        median        q95        max")
+    for e in ERROR_NAMES:
+        if q[e] is not None:
+            print(f"  |{e}|".ljust(22) + f"{q[e]['q50']:>10.3e} {q[e]['q95']:>10.3e} "
+                  f"{q[e]['max']:>10.3e}")
+    s = summary.get("settling_time_quantiles")
+    if s:
+        print(f"settling time (s): median {s['q50']:.3g}, q95 {s['q95']:.3g}; "
+              f"{summary['n_never_settled']} never settle")
+    for w in summary.get("worst", [])[:3]:
+        print(f"worst: sample {w['sample']} ({w['status']}, |z(T)| = "
+              f"{w['final_error_magnitude'] if w['final_error_magnitude'] is not None else 'n/a'})"
+              f" -> {w['rerun']}" + ("" if w["reproducible_with_run"] else "  [see notes]"))
+    if summary.get("scenario_steps_per_s"):
+        print(f"{summary['elapsed_s']:.1f} s, {summary['scenario_steps_per_s']:.3g} "
+              f"scenario-steps/s")
+    print(f"sweep.h5, sweep.json, worst/ and figures in {out}/")
+
+
+def cmd_sweep(args) -> int:
+    """``twinlift sweep``: exit 0 ran, 1 could not complete, 2 bad input, 130 interrupted."""
+    import warnings
+
+    from twinlift.errors import InitialStateProjectedWarning
+    from twinlift.scenario import load_scenario
+
+    try:
+        scenario = load_scenario(args.scenario)
+        out = args.out or Path("out") / f"sweep-{scenario.name}"
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", InitialStateProjectedWarning)
+            outcome = run_sweep(scenario, samples=args.samples, seed=args.seed, out=out,
+                                workers=args.workers, scheduler=args.scheduler,
+                                chunk_size=args.chunk_size, resume=args.resume,
+                                progress=not args.quiet, worst=args.worst,
+                                figures=not args.no_figures)
+        if not args.quiet:
+            for note in {str(w.message) for w in caught
+                         if issubclass(w.category, InitialStateProjectedWarning)}:
+                print(f"note: {note}")
+    except ScenarioError as exc:
+        print(f"twinlift: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except SweepFailed as exc:
+        print(f"twinlift: sweep failed: {exc} (finished chunks are kept: rerun with --resume)",
+              file=sys.stderr)
+        return EXIT_FAILED
+    _print_summary(outcome.summary, outcome.out, args.quiet)
+    if outcome.status == "interrupted":
+        print(f"twinlift: interrupted after {outcome.summary['samples_done']} of "
+              f"{outcome.summary['samples']} samples (saved in {outcome.out}; continue with "
+              f"--resume)", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    return EXIT_OK
+
+
+def main(argv=None) -> int:
+    """Stand-alone entry point (``python -m twinlift.sweep``) until the CLI wires it in."""
+    parser = argparse.ArgumentParser(prog="twinlift")
+    sub = parser.add_subparsers(dest="command", required=True)
+    add_sweep_parser(sub)
+    args = parser.parse_args(argv)
+    return cmd_sweep(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
