@@ -102,7 +102,8 @@ from twinlift.layout import (
 )
 from twinlift.models.reduced import disturbance_terms, solve_tensions_disturbed
 from twinlift.sampling import DISTURBANCE_CHANNELS, counter_key, counter_uniform
-from twinlift.simulate import _all_finite, _quad_distance  # the very checks simulate() makes
+from twinlift.guards import all_finite as _all_finite  # the very checks simulate() makes
+from twinlift.simulate import _quad_distance
 
 STATUS_COMPLETED = 0
 STATUS_STOPPED = 1

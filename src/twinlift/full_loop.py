@@ -97,7 +97,14 @@ from twinlift.models.reduced import (
     reduced_rhs_given_tensions,
     solve_tensions_disturbed,
 )
-from twinlift.simulate import STATUS_COMPLETED, STATUS_STOPPED, _all_finite, _push_event
+from twinlift.guards import (
+    FINITE,
+    NON_FINITE_CONTROL,
+    all_finite,
+    non_finite_quantity,
+    worst_error,
+)
+from twinlift.simulate import STATUS_COMPLETED, STATUS_STOPPED, _push_event
 
 # carry slots handed from one chunk to the next
 FC_SLACK_1 = 0
@@ -322,15 +329,10 @@ def run_full_loop(k_start, k_stop, n_steps, X, carry, history, model, attitude_o
         T_1, T_2 = plant_rhs(model, attitude_on, X, forces, moments, p_plant, k, c, tension_only,
                              dist[i_ref], J_Q, slopes[0])
         error_norms_into(terms, err)
-        if not (_all_finite(forces) and _all_finite(moments)):
-            bad = 1
-        elif not (np.isfinite(T_1) and np.isfinite(T_2)):
-            bad = 2
-        elif not _all_finite(err):
-            bad = 3
-        else:
-            bad = -1
-        if bad >= 0:
+        bad = non_finite_quantity(vec(forces[0], 0), vec(forces[1], 0), T_1, T_2, err)
+        if bad == FINITE and not all_finite(moments):
+            bad = NON_FINITE_CONTROL
+        if bad != FINITE:
             n_events = _push_event(events_code, events_step, events_index, events_value,
                                    n_events, EV_NON_FINITE, kk, bad, np.nan)
             status = STATUS_STOPPED
@@ -374,10 +376,7 @@ def run_full_loop(k_start, k_stop, n_steps, X, carry, history, model, attitude_o
             slack_2 = is_slack_2
             n_events = _push_event(events_code, events_step, events_index, events_value,
                                    n_events, on_code if slack_2 else off_code, kk, 2, T_2)
-        worst = 0
-        for i in range(ERROR_SIZE):
-            if err[i] > err[worst]:
-                worst = i
+        worst = worst_error(err)
         if err[worst] > divergence_limit:
             n_events = _push_event(events_code, events_step, events_index, events_value,
                                    n_events, EV_DIVERGED, kk, worst, err[worst])
@@ -417,7 +416,7 @@ def run_full_loop(k_start, k_stop, n_steps, X, carry, history, model, attitude_o
                 X_next[n] = X[n] + sixth * (slopes[0, n] + 2.0 * slopes[1, n]
                                             + 2.0 * slopes[2, n] + slopes[3, n])
         retract_full(model, attitude_on, X_next)
-        if not _all_finite(X_next):
+        if not all_finite(X_next):
             n_events = _push_event(events_code, events_step, events_index, events_value,
                                    n_events, EV_NON_FINITE, kk + 1, 0, np.nan)
             status = STATUS_STOPPED

@@ -28,6 +28,7 @@ from twinlift.events import (
     decode_events,
     new_event_arrays,
 )
+from twinlift.guards import FINITE, all_finite, non_finite_quantity, worst_error
 from twinlift.integrators import closed_loop_step
 from twinlift.layout import (
     ERROR_SIZE,
@@ -72,14 +73,6 @@ def _push_event(events_code, events_step, events_index, events_value, n_events, 
     events_index[slot] = index
     events_value[slot] = value
     return n_events + 1
-
-
-@njit(cache=True)
-def _all_finite(a):
-    for v in a.flat:
-        if not np.isfinite(v):
-            return False
-    return True
 
 
 #: slots of the carry array that a chunked run hands from one kernel call to the next
@@ -146,15 +139,8 @@ def run_closed_loop(k_start, k_stop, n_steps, x, carry, dt, xd, qd, dist, ref_st
         force_r, torque_r, _, _ = disturbance_terms(x, dist[i_ref])
         T_1, T_2 = solve_tensions_disturbed(x, u_1, u_2, p_plant, force_r, torque_r)
         error_norms_into(terms, err)
-        bad = -1
-        if not (np.isfinite(u_1[0]) and np.isfinite(u_1[1]) and np.isfinite(u_1[2])
-                and np.isfinite(u_2[0]) and np.isfinite(u_2[1]) and np.isfinite(u_2[2])):
-            bad = 1
-        elif not (np.isfinite(T_1) and np.isfinite(T_2)):
-            bad = 2
-        elif not _all_finite(err):
-            bad = 3
-        if bad >= 0:
+        bad = non_finite_quantity(u_1, u_2, T_1, T_2, err)
+        if bad != FINITE:
             n_events = _push_event(events_code, events_step, events_index, events_value,
                                    n_events, EV_NON_FINITE, k, bad, np.nan)
             status = STATUS_STOPPED
@@ -181,10 +167,7 @@ def run_closed_loop(k_start, k_stop, n_steps, x, carry, dt, xd, qd, dist, ref_st
             n_events = _push_event(events_code, events_step, events_index, events_value,
                                    n_events, code, k, 2, T_2)
 
-        worst = 0
-        for i in range(ERROR_SIZE):
-            if err[i] > err[worst]:
-                worst = i
+        worst = worst_error(err)
         if err[worst] > divergence_limit:
             n_events = _push_event(events_code, events_step, events_index, events_value,
                                    n_events, EV_DIVERGED, k, worst, err[worst])
@@ -202,7 +185,7 @@ def run_closed_loop(k_start, k_stop, n_steps, x, carry, dt, xd, qd, dist, ref_st
 
         closed_loop_step(method, x, i_ref, dt, xd, qd, dist, p_ctrl, p_plant, gains, ff_mode,
                          u_1, u_2, T_1, T_2, work, x_next)
-        if not _all_finite(x_next):
+        if not all_finite(x_next):
             n_events = _push_event(events_code, events_step, events_index, events_value,
                                    n_events, EV_NON_FINITE, k + 1, 0, np.nan)
             status = STATUS_STOPPED

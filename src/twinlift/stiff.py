@@ -33,6 +33,8 @@ from twinlift.events import (
     decode_events,
     new_event_arrays,
 )
+from twinlift.geometry import vec
+from twinlift.guards import FINITE, non_finite_quantity, worst_error
 from twinlift.full_loop import _separation, control, initial_full_state, plant_rhs, retract_full
 from twinlift.layout import ERROR_SIZE, FULL_SIZE, MODELS, STATE_SIZE
 from twinlift.simulate import (
@@ -97,12 +99,10 @@ def record_samples(model, Xs, xd, qd, dist, p_ctrl, p_plant, gains, ff_mode, k, 
         T_1, T_2 = plant_rhs(model, False, X, forces, moments, p_plant, k, c, tension_only,
                              dist[i], _NO_J_Q, dX)
         error_norms_into(terms, err)
-        finite = np.isfinite(T_1) and np.isfinite(T_2)
-        for n in range(ERROR_SIZE):
-            finite = finite and np.isfinite(err[n])
-        if not finite:
+        bad = non_finite_quantity(vec(forces[0], 0), vec(forces[1], 0), T_1, T_2, err)
+        if bad != FINITE:
             n_events = _push_event(events_code, events_step, events_index, events_value,
-                                   n_events, EV_NON_FINITE, i, 2, np.nan)
+                                   n_events, EV_NON_FINITE, i, bad, np.nan)
             return i, n_events, STATUS_STOPPED
         states[i] = xm
         for n in range(STATE_SIZE):
@@ -126,10 +126,7 @@ def record_samples(model, Xs, xd, qd, dist, p_ctrl, p_plant, gains, ff_mode, k, 
                     code = EV_TENSION_NEGATIVE if now else EV_TENSION_RESTORED
                 n_events = _push_event(events_code, events_step, events_index, events_value,
                                        n_events, code, i, j + 1, T)
-        worst = 0
-        for n in range(ERROR_SIZE):
-            if err[n] > err[worst]:
-                worst = n
+        worst = worst_error(err)
         if err[worst] > divergence_limit:
             n_events = _push_event(events_code, events_step, events_index, events_value,
                                    n_events, EV_DIVERGED, i, worst, err[worst])
