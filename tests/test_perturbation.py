@@ -210,11 +210,10 @@ def test_perturbation_command_rejects_bad_input(argv, capsys):
 
 
 def test_perturbation_wired_into_twinlift_cli(tmp_path):
-    """``twinlift perturbation`` through :func:`twinlift.cli.main` (once cli.py wires it)."""
+    """``twinlift perturbation`` through :func:`twinlift.cli.main`."""
     from twinlift import cli
 
-    if "perturbation" not in getattr(cli, "COMMANDS", {}):
-        pytest.skip("twinlift.cli does not wire the perturbation command yet")
+    assert "perturbation" in {ext[2] for ext in cli.EXTENSIONS}
     out = tmp_path / "p"
     assert cli.main(["perturbation", "--eps", "0.1,0.05", "--duration", "0.3", "--out", str(out),
                      "--quiet", "--no-dt-check"]) == 0

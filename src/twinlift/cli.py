@@ -51,7 +51,8 @@ def _add_overrides(p: argparse.ArgumentParser) -> None:
                    help="cable-loop feed-forward (exact, no-cable-acceleration, none)")
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(requested: str | None = None) -> argparse.ArgumentParser:
+    """The argument parser; ``requested`` (the subcommand about to run) limits what is imported."""
     parser = _Parser(prog="twinlift", description="Two quadrotors carrying a rigid rod on cables: "
                      "simulation, control and studies (Goodman & Colombo, corrected).")
     from twinlift import __version__
@@ -80,10 +81,15 @@ def build_parser() -> argparse.ArgumentParser:
     s = ssub.add_parser("check", help="validate a scenario file")
     s.add_argument("file", type=Path)
 
+    # the study commands import SciPy's optimisers, Dask, pandas or matplotlib: load only the one
+    # asked for (all of them for a bare `twinlift --help`)
     for module_name, add_parser, command, handler in EXTENSIONS:
-        module = importlib.import_module(module_name)
-        getattr(module, add_parser)(sub)
-        COMMANDS[command] = getattr(module, handler)
+        if requested in (None, command):
+            module = importlib.import_module(module_name)
+            getattr(module, add_parser)(sub)
+            COMMANDS[command] = getattr(module, handler)
+        else:
+            sub.add_parser(command, help=EXTENSION_HELP[command], add_help=False)
     return parser
 
 
@@ -229,10 +235,20 @@ EXTENSIONS = [
     ("twinlift.viz.cli_view", "add_view_parser", "view", "cmd_view"),
     ("twinlift.viz.cli_view", "add_export_parser", "export", "cmd_export"),
 ]
+EXTENSION_HELP = {
+    "certify": "Theorem 4.1/6.1 certificates for a scenario's gains (and a gain search)",
+    "disturb": "ultimate error under disturbances against the Theorem 6.1 bound",
+    "perturbation": "elastic -> reduced convergence study (Proposition 4.3, E27)",
+    "sweep": "many randomized scenarios on all cores or a Dask cluster",
+    "view": "GIF/MP4 animation and self-contained HTML 3-D replay of a run",
+    "export": "CSV files of a run archive",
+}
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    argv = list(sys.argv[1:] if argv is None else argv)
+    requested = next((a for a in argv if not a.startswith("-")), None)
+    args = build_parser(requested).parse_args(argv)
     try:
         return COMMANDS[args.command](args)
     except ScenarioError as exc:
