@@ -8,14 +8,15 @@ allowed).
 from __future__ import annotations
 
 import argparse
-import signal
 import importlib
 import json
+import signal
 import sys
 import warnings
 from collections.abc import Sequence
 from pathlib import Path
 
+from twinlift.argtypes import positive_float
 from twinlift.errors import InitialStateProjectedWarning, ScenarioError
 from twinlift.layout import ERROR_NAMES, FEEDFORWARD_MODES, INTEGRATORS
 
@@ -32,21 +33,11 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_BAD_INPUT, f"twinlift: error: {message}\n")
 
 
-def _positive_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not value > 0 or value != value or value == float("inf"):
-        raise argparse.ArgumentTypeError(f"{text!r}: must be a finite number > 0")
-    return value
-
-
 def _add_overrides(p: argparse.ArgumentParser) -> None:
     p.add_argument("--integrator", choices=[*sorted(INTEGRATORS), "radau", "lsoda"],
                    help="time integrator")
-    p.add_argument("--dt", type=_positive_float, help="time step, s")
-    p.add_argument("--duration", type=_positive_float, help="final time, s")
+    p.add_argument("--dt", type=positive_float, help="time step, s")
+    p.add_argument("--duration", type=positive_float, help="final time, s")
     p.add_argument("--feedforward", choices=sorted(FEEDFORWARD_MODES),
                    help="cable-loop feed-forward (exact, no-cable-acceleration, none)")
 

@@ -43,6 +43,7 @@ from pathlib import Path
 
 import numpy as np
 
+from twinlift.argtypes import nonnegative_int, positive_int
 from twinlift.batch import (
     IMETRIC_SIZE,
     METRIC_SIZE,
@@ -635,26 +636,6 @@ def sweep_figures(table, problem, scenario, out: Path) -> list[Path]:
 # ------------------------------------------------------------------------------------------------
 
 
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    if value <= 0:
-        raise argparse.ArgumentTypeError(f"{text!r}: must be a positive integer")
-    return value
-
-
-def _seed(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"{text!r}: must be >= 0")
-    return value
-
-
 def add_sweep_parser(subparsers) -> argparse.ArgumentParser:
     """Add ``twinlift sweep`` to the CLI's subparsers; returns the new parser."""
     p = subparsers.add_parser(
@@ -665,14 +646,15 @@ def add_sweep_parser(subparsers) -> argparse.ArgumentParser:
                     "samples did), 1 when it could not complete, 2 on bad input, 130 on Ctrl-C "
                     "(finished chunks are kept: --resume continues).")
     p.add_argument("scenario", type=Path, help="scenario TOML file (with a [sweep] table)")
-    p.add_argument("--samples", type=_positive_int, help="number of samples (default: the "
+    p.add_argument("--samples", type=positive_int, help="number of samples (default: the "
                    "[sweep] table's samples)")
-    p.add_argument("--seed", type=_seed, help="seed of the design (default: the table's seed)")
-    p.add_argument("--workers", type=_positive_int,
+    p.add_argument("--seed", type=nonnegative_int,
+                   help="seed of the design (default: the table's seed)")
+    p.add_argument("--workers", type=positive_int,
                    help="start a local Dask cluster of K worker processes (loopback)")
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="use an existing Dask cluster, e.g. tcp://10.0.0.5:8786")
-    p.add_argument("--chunk-size", type=_positive_int, dest="chunk_size",
+    p.add_argument("--chunk-size", type=positive_int, dest="chunk_size",
                    help="samples per chunk (default: the table's chunk_size, 256)")
     p.add_argument("--out", type=Path, default=None,
                    help="output folder (default out/sweep-<name>)")

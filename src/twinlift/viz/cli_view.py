@@ -16,28 +16,10 @@ import argparse
 import sys
 from pathlib import Path
 
+from twinlift.argtypes import positive_float, positive_int
+
 EXIT_OK = 0
 EXIT_BAD_INPUT = 2
-
-
-def _positive_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not (value > 0 and value != float("inf")):
-        raise argparse.ArgumentTypeError(f"{text!r}: must be a finite number > 0")
-    return value
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"{text!r}: must be an integer >= 1")
-    return value
 
 
 def add_view_parser(subparsers) -> argparse.ArgumentParser:
@@ -54,11 +36,11 @@ def add_view_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--mp4", type=Path, metavar="FILE", help="MP4 video (needs ffmpeg)")
     p.add_argument("--html", type=Path, metavar="FILE",
                    help="self-contained HTML replay (plotly, opens offline)")
-    p.add_argument("--speed", type=_positive_float, default=1.0, metavar="X",
+    p.add_argument("--speed", type=positive_float, default=1.0, metavar="X",
                    help="playback speed, simulated seconds per second (default 1)")
-    p.add_argument("--fps", type=_positive_float, default=None, metavar="N",
+    p.add_argument("--fps", type=positive_float, default=None, metavar="N",
                    help="frames per second (default 12 for GIF, 15 for HTML, 30 for MP4)")
-    p.add_argument("--max-frames", type=_positive_int, default=MAX_FRAMES, metavar="N",
+    p.add_argument("--max-frames", type=positive_int, default=MAX_FRAMES, metavar="N",
                    help=f"at most this many frames; the frame rate is lowered to fit "
                    f"(default {MAX_FRAMES})")
     return p
