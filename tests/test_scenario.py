@@ -7,6 +7,7 @@ import tomllib
 
 import numpy as np
 import pytest
+from pydantic import ValidationError
 
 import twinlift as tl
 from twinlift.scenario import load_scenario, scenario_from_toml
@@ -50,7 +51,7 @@ def test_uniform_rod_default_when_J_r_omitted():
 
 def test_scenario_is_immutable():
     sc = tl.Scenario.preset("paper")
-    with pytest.raises(Exception):
+    with pytest.raises(ValidationError):
         sc.solver.dt = 1.0  # type: ignore[misc]
 
 

@@ -2,17 +2,17 @@
 
 from __future__ import annotations
 
+import importlib
 import warnings
 
 import numpy as np
 import pytest
 
 import twinlift as tl
-import importlib
-
-sim = importlib.import_module("twinlift.simulate")  # the package re-exports the function
 from twinlift.disturbances import CHANNELS, Disturbance, DisturbanceChannel
 from twinlift.models.reduced import accelerations, disturbance_terms, solve_tensions_disturbed
+
+sim = importlib.import_module("twinlift.simulate")  # the package re-exports the function
 
 
 @pytest.fixture(autouse=True)

@@ -83,6 +83,7 @@ from twinlift.events import (
     EV_TOO_CLOSE,
     EVENT_KINDS,
 )
+from twinlift.guards import all_finite as _all_finite  # the very checks simulate() makes
 from twinlift.integrators import closed_loop_step
 from twinlift.layout import (
     ERROR_NAMES,
@@ -102,7 +103,6 @@ from twinlift.layout import (
 )
 from twinlift.models.reduced import disturbance_terms, solve_tensions_disturbed
 from twinlift.sampling import DISTURBANCE_CHANNELS, counter_key, counter_uniform
-from twinlift.guards import all_finite as _all_finite  # the very checks simulate() makes
 from twinlift.simulate import _quad_distance
 
 STATUS_COMPLETED = 0

@@ -53,6 +53,13 @@ from twinlift.geometry import (
     unit,
     vec,
 )
+from twinlift.guards import (
+    FINITE,
+    NON_FINITE_CONTROL,
+    all_finite,
+    non_finite_quantity,
+    worst_error,
+)
 from twinlift.layout import (
     A_B1D,
     A_EPS_R,
@@ -96,13 +103,6 @@ from twinlift.models.reduced import (
     disturbance_terms,
     reduced_rhs_given_tensions,
     solve_tensions_disturbed,
-)
-from twinlift.guards import (
-    FINITE,
-    NON_FINITE_CONTROL,
-    all_finite,
-    non_finite_quantity,
-    worst_error,
 )
 from twinlift.simulate import STATUS_COMPLETED, STATUS_STOPPED, _push_event
 
@@ -480,7 +480,7 @@ def initial_full_state(sc, prep) -> np.ndarray:
 
 def simulate_full(sc, prep, progress):
     """Run :func:`run_full_loop` for a scenario (called by :func:`twinlift.simulate`)."""
-    from twinlift.events import MAX_EVENTS, decode_events, new_event_arrays
+    from twinlift.events import decode_events, new_event_arrays
     from twinlift.layout import MODELS
     from twinlift.result import Result
     from twinlift.simulate import STATUS_NAMES, _run_in_chunks

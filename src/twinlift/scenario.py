@@ -25,9 +25,9 @@ import numpy as np
 from pydantic import Field, StrictBool, ValidationError, model_validator
 
 from twinlift._toml import dumps_model
+from twinlift.disturbances import Disturbance
 from twinlift.errors import ScenarioError, malformed_toml, scenario_error_from
 from twinlift.layout import FEEDFORWARD_MODES, INTEGRATORS, STATE_FIELDS, STATE_SIZE
-from twinlift.disturbances import Disturbance
 from twinlift.params import (
     Direction,
     Frozen,

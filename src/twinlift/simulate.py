@@ -23,7 +23,6 @@ from twinlift.events import (
     EV_TENSION_NEGATIVE,
     EV_TENSION_RESTORED,
     EV_TOO_CLOSE,
-    MAX_EVENTS,
     EVENT_IS_FATAL,
     decode_events,
     new_event_arrays,

@@ -33,9 +33,9 @@ from twinlift.events import (
     decode_events,
     new_event_arrays,
 )
+from twinlift.full_loop import _separation, control, initial_full_state, plant_rhs, retract_full
 from twinlift.geometry import vec
 from twinlift.guards import FINITE, non_finite_quantity, worst_error
-from twinlift.full_loop import _separation, control, initial_full_state, plant_rhs, retract_full
 from twinlift.layout import ERROR_SIZE, FULL_SIZE, MODELS, STATE_SIZE
 from twinlift.simulate import (
     CHUNK,
