@@ -1,7 +1,7 @@
 """Plain-NumPy reference transcription of the paper's closed loop (benchmark baseline).
 
 This module is an independent, deliberately straightforward transcription of
-``/work/shared/equations.md``:
+``docs/equations.md``:
 
 * the reduced (inelastic) plant of section 3 (2x2 tension solve ``A T = b``, then accelerations);
 * the geometric controller of section 4, computed in the order D0, L0, L1, L2, C, with the exact

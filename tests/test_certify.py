@@ -1,7 +1,7 @@
 """``certify`` and ``twinlift certify`` (``twinlift.analysis.certify``).
 
 * The paper's own gains are NOT certified on the domain their simulation visits (λ_W < 0 at the
-  best free constants, with W and with the paper's block W), as ``equations.md`` §7 reports; a
+  best free constants, with W and with the paper's block W), as ``docs/equations.md`` §7 reports; a
   smaller scaling of that domain is certified a priori, with a level far below the paper's V(0).
 * A user domain is evaluated a priori, with the reasons (and margins) of each failing condition.
 * ``search=True`` finds gains that the same code certifies on a larger domain; their run from

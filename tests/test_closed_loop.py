@@ -1,4 +1,4 @@
-"""The geometric controller closed around the reduced plant (equations.md §3, §4).
+"""The geometric controller closed around the reduced plant (docs/equations.md §3, §4).
 
 At random states (cables up to 30° from −e3, random velocities), random parameters (free J_r,
 L_r != L_c), random gains, a random sum-of-sines x_d(t) and a rotating, wobbling q̃_r(t):

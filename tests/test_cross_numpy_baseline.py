@@ -1,6 +1,6 @@
 """Cross-check of the compiled core against the plain-NumPy baseline (benchmarks/numpy_baseline.py).
 
-The baseline is an independent, straightforward transcription of equations.md sections 3, 4 and
+The baseline is an independent, straightforward transcription of docs/equations.md sections 3, 4 and
 8 (reduced plant, geometric controller, explicit Euler with the section-8 sanitation). Here both
 run the paper scenario for 1 s (500 Euler steps), and every recorded series must agree.
 """

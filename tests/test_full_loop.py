@@ -6,7 +6,7 @@ spring) are in ``test_vectors_elastic_attitude.py``; here:
 * static equilibrium of the whole loop: hanging in hover, each cable is stretched by exactly
   ``T/k`` with ``T = m_r g/2`` and stays so over a 20 s run;
 * the elastic model against an independent formulation, the implicit minimal-coordinate form
-  of ``equations.md`` §2.1, solved with NumPy at random states;
+  of ``docs/equations.md`` §2.1, solved with NumPy at random states;
 * the power balance ``dE/dt = −c Σ l̇_j² + Σ (applied force)·v_Qj + Σ M_j·Ω_j (+ disturbance
   power)`` as an exact identity of ``full_loop.plant_rhs`` at random states (no integration), for
   both plants and with the attitude layer;

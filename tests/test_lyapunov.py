@@ -1,4 +1,4 @@
-"""The Lyapunov certificate of ``equations.md`` §7 (``twinlift.analysis.lyapunov``).
+"""The Lyapunov certificate of ``docs/equations.md`` §7 (``twinlift.analysis.lyapunov``).
 
 What is shown, and how each check could fail:
 

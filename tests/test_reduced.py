@@ -1,4 +1,4 @@
-"""The reduced (inelastic-cable) model with its tension solve (equations.md §3).
+"""The reduced (inelastic-cable) model with its tension solve (docs/equations.md §3).
 
 At random states (cables up to 30° from −e3, random velocities), random parameters (free J_r,
 L_r != L_c) and arbitrary thrusts u_j:

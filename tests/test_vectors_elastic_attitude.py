@@ -1,4 +1,4 @@
-"""The elastic plant (equations.md §2) and the attitude layer (§5).
+"""The elastic plant (docs/equations.md §2) and the attitude layer (§5).
 
 * Conformance: every ``elastic_plant`` output of the 8 cases and every ``attitude`` output of
   case 1, with the comparison rule and tolerances of ``test_vectors.py`` (imported from it).

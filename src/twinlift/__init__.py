@@ -11,7 +11,7 @@ Public API::
     tl.certify(sc)                            # Theorem 4.1 / 6.1 quantities (analysis.certify)
     tl.simulate_batch(sc, samples=10_000, seed=1)   # metrics of many scenarios (pandas table)
 
-Equations: ``equations.md`` (corrected re-derivation of the paper); errata in ``docs/errata.md``.
+Equations: ``docs/equations.md`` (corrected re-derivation of the paper); errata in ``docs/errata.md``.
 """
 
 from __future__ import annotations

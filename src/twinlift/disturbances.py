@@ -1,4 +1,4 @@
-"""Bounded unstructured disturbances of ``equations.md`` §6, sampled on the time grid.
+"""Bounded unstructured disturbances of ``docs/equations.md`` §6, sampled on the time grid.
 
 The disturbed reduced closed loop is::
 

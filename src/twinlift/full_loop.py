@@ -1,4 +1,4 @@
-"""The closed loop with elastic cables and/or the quadrotor attitude layer (``equations.md`` §2, §5).
+"""The closed loop with elastic cables and/or the quadrotor attitude layer (``docs/equations.md`` §2, §5).
 
 The paper's own setup (reduced model, thrust forces applied directly) runs in the lean kernel of
 :mod:`twinlift.simulate`. This module runs every other combination in one kernel:

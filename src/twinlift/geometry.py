@@ -6,7 +6,7 @@ Two flavours of every operation:
   so the controller and the plants allocate nothing per step;
 * **arrays** (``hat``, ``vee``, ``so3_exp``, ...) for Python-level code and tests.
 
-Conventions (``equations.md`` §0): ``hat(a) b = a × b``; for a unit ``q``,
+Conventions (``docs/equations.md`` §0): ``hat(a) b = a × b``; for a unit ``q``,
 ``Π_q = I − q qᵀ = −hat(q)²`` projects onto the tangent plane ``T_q S²``.
 """
 
@@ -92,7 +92,7 @@ def retract_sphere_pair(x, iq, iw):
     """Normalise the unit vector ``x[iq:iq+3]`` and project ``x[iw:iw+3]`` onto its tangent plane.
 
     Applied after every integration step so that ``|q| = 1`` and ``ω·q = 0`` hold to round-off
-    (``equations.md`` §2, §8).
+    (``docs/equations.md`` §2, §8).
     """
     q = unit(vec(x, iq))
     store(x, iq, q)

@@ -8,7 +8,7 @@
   at ``t``, ``t + h/2``, ``t + h``; order 4 (the continuous-time closed loop).
 
 After every step the unit vectors are renormalised and the angular velocities projected onto
-their tangent planes (``equations.md`` §2, §8): ``|q| − 1`` and ``ω·q`` stay at round-off. The
+their tangent planes (``docs/equations.md`` §2, §8): ``|q| − 1`` and ``ω·q`` stay at round-off. The
 projection perturbs the step by O(h^{p+1}) only, so each method keeps its order.
 """
 

@@ -4,7 +4,7 @@ Kernels take the dynamic state and the static model as flat ``float64`` arrays (
 mjModel/mjData split): a batch of scenarios is then just a 2-D array, and Numba sees plain
 arrays. Python code never indexes these arrays by number; it uses the names below.
 
-Reduced-model state (``equations.md`` §3), shape ``(STATE_SIZE,)``::
+Reduced-model state (``docs/equations.md`` §3), shape ``(STATE_SIZE,)``::
 
     x_r (m) | v_r (m/s) | q_r (-) | omega_r (rad/s) | q_1 | omega_1 | q_2 | omega_2
 
@@ -38,7 +38,7 @@ STATE_FIELDS: dict[str, int] = {
 #: unit vectors and the angular velocity that must stay tangent to each
 SPHERE_PAIRS: tuple[tuple[int, int], ...] = ((Q_R, W_R), (Q_1, W_1), (Q_2, W_2))
 
-# --- physical parameters (equations.md §1), shape (PARAM_SIZE,) ----------------------------
+# --- physical parameters (docs/equations.md §1), shape (PARAM_SIZE,) ----------------------------
 P_M_Q = 0  # quadrotor mass, kg
 P_M_R = 1  # rod mass, kg
 P_L_R = 2  # rod HALF length, m
@@ -49,7 +49,7 @@ PARAM_SIZE = 6
 PARAM_FIELDS: dict[str, int] = {"m_Q": P_M_Q, "m_r": P_M_R, "L_r": P_L_R, "L_c": P_L_C,
                                 "J_r": P_J_R, "g": P_G}
 
-# --- controller gains (equations.md §4), shape (GAIN_SIZE,) --------------------------------
+# --- controller gains (docs/equations.md §4), shape (GAIN_SIZE,) --------------------------------
 G_K_X = 0  # 1/s^2
 G_K_V = 1  # 1/s
 G_K_QR = 2  # 1/s^2
@@ -66,7 +66,7 @@ GAIN_FIELDS: dict[str, int] = {"k_x": G_K_X, "k_v": G_K_V, "k_qr": G_K_QR, "k_wr
 ERROR_NAMES: tuple[str, ...] = ("e_x", "e_v", "e_qr", "e_wr", "e_q1", "e_w1", "e_q2", "e_w2")
 ERROR_SIZE = 8
 
-# --- feed-forward modes of the cable loop (equations.md §4, "Dropping the feed-forward") ---
+# --- feed-forward modes of the cable loop (docs/equations.md §4, "Dropping the feed-forward") ---
 FF_EXACT = 0  # exact omega_tilde_j and omega_tilde_j'
 FF_NO_CABLE_ACCELERATION = 1  # omega_tilde_j' := 0
 FF_NONE = 2  # omega_tilde_j := 0 and omega_tilde_j' := 0
@@ -81,7 +81,7 @@ INT_RK4 = 2  # RK4 on the closed loop, controller evaluated at every stage
 INTEGRATORS: dict[str, int] = {"euler": INT_EULER, "rk4-zoh": INT_RK4_ZOH, "rk4": INT_RK4}
 
 # =============================================================================================
-# Elastic (maximal-coordinate) model, equations.md §2 — added for twinlift.models.elastic
+# Elastic (maximal-coordinate) model, docs/equations.md §2 — added for twinlift.models.elastic
 # =============================================================================================
 # State, shape (ELASTIC_STATE_SIZE,), in the order of the vectors' elastic_plant inputs::
 #

@@ -1,6 +1,6 @@
 """Physical parameters and controller gains: frozen, validated, units in the field docs.
 
-``PhysicalParams`` is the static model of ``equations.md`` §1; ``Gains`` the six (eight, with
+``PhysicalParams`` is the static model of ``docs/equations.md`` §1; ``Gains`` the six (eight, with
 per-cable values) gains of §4. Both convert to the flat arrays the kernels take
 (:mod:`twinlift.layout`).
 """
@@ -101,7 +101,7 @@ PAPER_J_Q = ((0.082, 0.0, 0.0), (0.0, 0.0845, 0.0), (0.0, 0.0, 0.1377))
 
 
 class PhysicalParams(Frozen):
-    """Physical parameters (SI units), ``equations.md`` §1.
+    """Physical parameters (SI units), ``docs/equations.md`` §1.
 
     ``J_r`` is the rod's transverse moment of inertia about its **centre**; omitted, it is that
     of a uniform thin rod, ``m_r L_r²/3``. The paper's equations correspond to
@@ -140,7 +140,7 @@ class PhysicalParams(Frozen):
 
 
 #: why every gain must be positive (appended to the error message of a gain <= 0)
-GAIN_REASON = ("to first order each error obeys e'' + k_w e' + k_q e = 0 (equations.md §4), "
+GAIN_REASON = ("to first order each error obeys e'' + k_w e' + k_q e = 0 (docs/equations.md §4), "
                "exponentially stable only for positive gains")
 
 
@@ -149,7 +149,7 @@ def _gain(description: str):
 
 
 class Gains(Frozen):
-    """Controller gains of ``equations.md`` §4 (per cable for ``k_qj, k_wj``); all must be > 0.
+    """Controller gains of ``docs/equations.md`` §4 (per cable for ``k_qj, k_wj``); all must be > 0.
 
     Positivity is the whole admissible range here: the closed-loop error of each subsystem is,
     to first order, ``ë + k_w ė + k_q e = 0``, Hurwitz exactly when both gains are positive.

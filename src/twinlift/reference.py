@@ -1,4 +1,4 @@
-"""Desired rod trajectories with analytic derivatives (``equations.md`` §4, "Desired inputs").
+"""Desired rod trajectories with analytic derivatives (``docs/equations.md`` §4, "Desired inputs").
 
 A position reference gives ``x_d(t)`` and its derivatives up to any order (the controller needs
 the 4th, the snap; the 6th stays available for an exact attitude-layer feed-forward). An attitude

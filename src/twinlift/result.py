@@ -100,7 +100,7 @@ class Result:
 
     @property
     def errors(self) -> dict[str, np.ndarray]:
-        """``{"e_x": (n,), ..., "e_w2": (n,)}``: norms of the error vectors of ``equations.md`` §4."""
+        """``{"e_x": (n,), ..., "e_w2": (n,)}``: norms of the error vectors of ``docs/equations.md`` §4."""
         return {name: self.error_array[:, i] for i, name in enumerate(ERROR_NAMES)}
 
     @property

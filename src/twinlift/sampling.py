@@ -137,7 +137,7 @@ class ParamPerturbation(Perturbation):
 
 
 class ParamVariations(Frozen):
-    """Perturbations of the physical parameters (``equations.md`` §1), by name."""
+    """Perturbations of the physical parameters (``docs/equations.md`` §1), by name."""
 
     m_Q: ParamPerturbation | None = None
     m_r: ParamPerturbation | None = None
@@ -148,7 +148,7 @@ class ParamVariations(Frozen):
 
 
 class GainVariations(Frozen):
-    """Perturbations of the gains (``equations.md`` §4), by name."""
+    """Perturbations of the gains (``docs/equations.md`` §4), by name."""
 
     k_x: Perturbation | None = None
     k_v: Perturbation | None = None

@@ -7,7 +7,7 @@ presets. Any invalid value raises :class:`twinlift.ScenarioError` naming the fie
 Presets
 -------
 ``paper``
-    ``equations.md`` §8 as printed: the paper's parameters, gains, Lissajous reference, initial
+    ``docs/equations.md`` §8 as printed: the paper's parameters, gains, Lissajous reference, initial
     data, explicit Euler with h = 0.002 s for T = 20 s, and the rod coefficient the paper's
     equations use, ``J_r = (2/3) m_r L_r²`` (errata E1–E3).
 ``paper-physical``
@@ -68,7 +68,7 @@ class InitialState(Frozen):
 
 
 class ControllerOptions(Frozen):
-    """Options of the geometric controller (``equations.md`` §4)."""
+    """Options of the geometric controller (``docs/equations.md`` §4)."""
 
     feedforward: Literal["exact", "no-cable-acceleration", "none"] = Field(
         "exact", description="exact ω̃_j and ω̃_j'; drop ω̃_j'; or drop both")
@@ -126,7 +126,7 @@ class SolverOptions(Frozen):
 
 
 class CableOptions(Frozen):
-    """Elastic cables (``equations.md`` §2, §2.2): ``T = k (l − L_c) + c l̇``.
+    """Elastic cables (``docs/equations.md`` §2, §2.2): ``T = k (l − L_c) + c l̇``.
 
     Either the singular-perturbation form ``k = kbar/eps²``, ``c = cbar/eps`` (``cbar`` defaults
     to ``2√(kbar m_Q)``), or ``stiffness`` (and ``damping``, default 0) directly, which then
@@ -157,7 +157,7 @@ class CableOptions(Frozen):
 
 
 class AttitudeOptions(Frozen):
-    """The quadrotor attitude layer of ``equations.md`` §5 (off by default)."""
+    """The quadrotor attitude layer of ``docs/equations.md`` §5 (off by default)."""
 
     enabled: StrictBool = Field(False, description="simulate R_j, Omega_j and apply f_j R_j e3")
     k_R: PositiveReal = Field(8.81, description="attitude gain")
@@ -316,7 +316,7 @@ PAPER_L_C = 1.0
 
 
 def _paper(J_r: float, name: str, description: str) -> Scenario:
-    """``equations.md`` §8 with a given rod inertia about the centre."""
+    """``docs/equations.md`` §8 with a given rod inertia about the centre."""
     return Scenario(
         name=name,
         description=description,
@@ -352,7 +352,7 @@ def paper_physical() -> Scenario:
 
 
 def paper_full() -> Scenario:
-    """The whole system: elastic cables and the attitude layer (``equations.md`` §8 choices)."""
+    """The whole system: elastic cables and the attitude layer (``docs/equations.md`` §8 choices)."""
     base = _paper(PAPER_M_R * PAPER_L_R**2 / 3.0, "paper-full",
                   "The paper's trajectory and initial data on the full system: elastic cables "
                   "(kbar = 4, cbar = 2 sqrt(kbar m_Q), eps = 0.03, static initial stretch) and the "

@@ -1,7 +1,7 @@
 """Analysis of the closed loop: the Lyapunov certificates of Theorems 4.1 and 6.1.
 
 * :mod:`twinlift.analysis.lyapunov` — ``P_lower``, ``P_upper``, the 8×8 ``W`` of
-  ``equations.md`` §7 (and the paper's block form), the constants, conditions 1–3, rates,
+  ``docs/equations.md`` §7 (and the paper's block form), the constants, conditions 1–3, rates,
   the ultimate bound of Theorem 6.1, ``V`` along a run, and the SciPy searches;
 * :mod:`twinlift.analysis.certify` — :func:`certify` (``twinlift certify``) and
   :func:`disturbance_study` (``twinlift disturb``: Theorem 6.1 against simulation).

@@ -1,4 +1,4 @@
-"""``twinlift certify``: Theorem 4.1 evaluated for a scenario's gains (``equations.md`` §7).
+"""``twinlift certify``: Theorem 4.1 evaluated for a scenario's gains (``docs/equations.md`` §7).
 
 :func:`certify` simulates the scenario, recomputes the error vectors along the run
 (:func:`twinlift.analysis.lyapunov.trajectory_terms`) and evaluates the certificate
@@ -664,7 +664,7 @@ def add_certify_parser(subparsers) -> argparse.ArgumentParser:
     p = subparsers.add_parser(
         "certify", help="Theorem 4.1 certificate for a scenario's gains (and a gain search)",
         description="Simulate the scenario, measure the domain its trajectory visits and "
-                    "evaluate the Lyapunov certificate of Theorem 4.1 (equations.md §7) there, "
+                    "evaluate the Lyapunov certificate of Theorem 4.1 (docs/equations.md §7) there, "
                     "on the largest certifiable scaling of it, and on a given domain.")
     p.add_argument("scenario", nargs="?", type=Path, help="scenario TOML file")
     p.add_argument("--preset", help="use a preset instead of a file")

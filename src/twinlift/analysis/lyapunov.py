@@ -1,6 +1,6 @@
-"""The Lyapunov certificate of Theorems 4.1 and 6.1 as computable matrices (``equations.md`` §7).
+"""The Lyapunov certificate of Theorems 4.1 and 6.1 as computable matrices (``docs/equations.md`` §7).
 
-Notation (``equations.md`` §7). The error 8-vector of norms is
+Notation (``docs/equations.md`` §7). The error 8-vector of norms is
 
     z = (|e_x|, |e_v|, |e_qr|, |e_ωr|, |e_q1|, |e_ω1|, |e_q2|, |e_ω2|),
 
@@ -225,13 +225,13 @@ class Domain:
 
 @dataclass(frozen=True)
 class ReferenceBounds:
-    """Sup/inf of the reference-derived quantities on a time grid (``equations.md`` §7).
+    """Sup/inf of the reference-derived quantities on a time grid (``docs/equations.md`` §7).
 
     * ``A_bar = sup|x_d'' + g e3|``, ``A_min = inf|x_d'' + g e3|`` (m/s²);
     * ``jerk_bar = sup|x_d'''|`` (m/s³);
     * ``Omega_r = sup|ω̃_r|`` with ``ω̃_r = q̃_r × q̃_r'`` (rad/s), ``Omega_r_dot = sup|ω̃_r'|``
       with ``ω̃_r' = q̃_r × q̃_r''``, ``Omega_r_ddot = sup|ω̃_r''|`` with
-      ``ω̃_r'' = q̃_r' × q̃_r'' + q̃_r × q̃_r'''`` (``equations.md`` §4, D0).
+      ``ω̃_r'' = q̃_r' × q̃_r'' + q̃_r × q̃_r'''`` (``docs/equations.md`` §4, D0).
 
     The sup over the grid is the sup of the sampled reference (exact for the grid the simulation
     uses; for a smooth reference it approaches the continuous sup as the grid is refined).
@@ -337,7 +337,7 @@ def cable_rate_bound(params: np.ndarray, gains: Any, domain: Domain,
 
 @dataclass(frozen=True)
 class Constants:
-    """The constants of ``W`` (``equations.md`` §7), all bounded on the domain.
+    """The constants of ``W`` (``docs/equations.md`` §7), all bounded on the domain.
 
     * ``alpha_j = √(ψ_j(2 − ψ_j))`` bounds ``|e_qj|``; ``alpha = α_1 + α_2``; ``alpha_r`` bounds
       ``|e_qr|`` (used by :func:`paper_W` only);
@@ -524,7 +524,7 @@ def _free_vector(free: FreeConstants) -> np.ndarray:
 
 
 def W_matrix(gains: Any, free: FreeConstants, const: Constants) -> np.ndarray:
-    """The symmetric 8×8 ``W`` of ``equations.md`` §7 with ``V̇ ≤ −zᵀ W z``, assembled once (E19).
+    """The symmetric 8×8 ``W`` of ``docs/equations.md`` §7 with ``V̇ ≤ −zᵀ W z``, assembled once (E19).
 
     With ``ab := αβ``::
 
@@ -550,7 +550,7 @@ def W_matrix(gains: Any, free: FreeConstants, const: Constants) -> np.ndarray:
 
 def paper_W(gains: Any, free: FreeConstants, const: Constants) -> np.ndarray:
     """PAPER'S BLOCK FORM of ``W`` (Goodman & Colombo, proof of Thm 4.1), with the corrected
-    constants of ``equations.md`` §7 (C with gravity, ``k_ωr + Ω̄_r`` for ``C_qr² + k_ωr``, ``αβ``,
+    constants of ``docs/equations.md`` §7 (C with gravity, ``k_ωr + Ω̄_r`` for ``C_qr² + k_ωr``, ``αβ``,
     one 8×8 matrix, E17–E19).
 
     The paper moves the ``ab k_x |e_x||e_v|`` and ``ab k_qr |e_qr||e_ωr|`` cross terms into the
@@ -742,7 +742,7 @@ class Certificate:
 
 def certified_levels(gains: Any, free: FreeConstants,
                      domain: Domain) -> tuple[tuple[float, float, float], dict[str, float]]:
-    """The levels of conditions 3 and 3b (``equations.md`` §7):
+    """The levels of conditions 3 and 3b (``docs/equations.md`` §7):
 
     * ``(k_qi − c_qi²) ψ_i`` for i = r, 1, 2: below it, ``V_qi ≥ (k_qi − c_qi²)Ψ_i`` keeps
       ``Ψ_i < ψ_i``;
@@ -774,7 +774,7 @@ def _lambda_min(m: np.ndarray) -> float:
 def evaluate_certificate(gains: Any, free: FreeConstants, domain: Domain, const: Constants,
                          V0: float | None = None, mode: str = "domain",
                          matrix: str = "W") -> Certificate:
-    """Conditions 1–3 of Theorem 4.1 (``equations.md`` §7) for one choice of everything.
+    """Conditions 1–3 of Theorem 4.1 (``docs/equations.md`` §7) for one choice of everything.
 
     1. ``P_lower ≻ 0`` (iff ``c_x < √k_x``, ``c_qi < √k_qi``).
     2. ``λ_W = λ_min(W) > 0`` (``W`` from :func:`W_matrix`, or :func:`paper_W` with
@@ -861,7 +861,7 @@ def evaluate_certificate(gains: Any, free: FreeConstants, domain: Domain, const:
 
 @dataclass(frozen=True)
 class UltimateBound:
-    """Theorem 6.1 (``equations.md`` §7, E26) for disturbance bounds ``δx_r, δq_r, δq_1, δq_2``.
+    """Theorem 6.1 (``docs/equations.md`` §7, E26) for disturbance bounds ``δx_r, δq_r, δq_1, δq_2``.
 
     * ``E = (c_x δx_r/m_r, δx_r/m_r, c_qr δq_r/j_r, δq_r/j_r, c_qj δq_j/(m_Q L_c),
       δq_j/(m_Q L_c))`` (j = 1, 2) and ``V̇ ≤ −zᵀWz + Eᵀz ≤ −(λ_W − ε_Y)|z|² + |E|²/(4ε_Y)``;
@@ -1040,7 +1040,7 @@ def gains_array(gains: Any) -> np.ndarray:
 
 def lyapunov_function(terms: TrajectoryTerms, gains: Any,
                       free: FreeConstants) -> dict[str, np.ndarray]:
-    """``V`` and its terms along a trajectory (``equations.md`` §7), each (n,):
+    """``V`` and its terms along a trajectory (``docs/equations.md`` §7), each (n,):
 
     * ``V_x = ½|e_v|² + ½k_x|e_x|² + c_x e_x·e_v``;
     * ``V_qi = ½|e_ωi|² + k_qi Ψ_i + c_qi e_qi·e_ωi`` for i = r, 1, 2;

@@ -1,6 +1,6 @@
 """The elastic → reduced study: how the elastic closed loop approaches the reduced one as ε → 0.
 
-``equations.md`` §2.2 writes the cables as ``k = k̄/ε²``, ``c = c̄/ε``; Proposition 4.3 of the paper
+``docs/equations.md`` §2.2 writes the cables as ``k = k̄/ε²``, ``c = c̄/ε``; Proposition 4.3 of the paper
 claims ``x(t, ε) − x(t) = O(ε)`` for the closed loop, and erratum E27 reports that the rod position
 was measured to deviate by O(ε²). This module measures it.
 
@@ -385,7 +385,7 @@ def run_perturbation_study(eps_list: Sequence[float] = DEFAULT_EPS, kbar: float 
         "reduced": reduced_record,
         "runs": runs,
         "notes": notes,
-        "claim": "Proposition 4.3: x(t, eps) - x(t) = O(eps); equations.md E27: rod position "
+        "claim": "Proposition 4.3: x(t, eps) - x(t) = O(eps); docs/equations.md E27: rod position "
                  "measured O(eps^2)",
         "wall_time_s": time.perf_counter() - started,
     }

@@ -1,4 +1,4 @@
-"""Attitude tracking layer (``equations.md`` §5): from the commanded thrust force ``u_j`` to the
+"""Attitude tracking layer (``docs/equations.md`` §5): from the commanded thrust force ``u_j`` to the
 thrust magnitude ``f_j`` and body moment ``M_j`` of quadrotor j (Lee et al.'s geometric controller).
 
     b3 = u_j/|u_j|,   b2 = (b3 × b1d)/|b3 × b1d|,   R_jd = [b2 × b3, b2, b3] ∈ SO(3)

@@ -1,6 +1,6 @@
-"""The geometric controller of Goodman & Colombo for the reduced model (``equations.md`` §4).
+"""The geometric controller of Goodman & Colombo for the reduced model (``docs/equations.md`` §4).
 
-The computation follows the order of ``equations.md`` §4 exactly:
+The computation follows the order of ``docs/equations.md`` §4 exactly:
 
 * **D0** desired rod-attitude rates ``ω̃_r, ω̃_r', ω̃_r'', ω̃_r'''`` from ``q̃_r`` and its derivatives;
 * **L0** errors, desired cable forces ``μ̃_j`` (mutilde, mutildeq with the corrected sign E13),
@@ -120,7 +120,7 @@ def _cable_step(s_j, q_j, w_j, mt, mtd, mtdd, mu, v_r_dot, q_r_ddot, k_q, k_w, m
 
 @njit(cache=True)
 def control_terms(x, xd, qd, params, gains, ff_mode):
-    """Every intermediate of the controller at one instant (``equations.md`` §4, D0–L2, C).
+    """Every intermediate of the controller at one instant (``docs/equations.md`` §4, D0–L2, C).
 
     Parameters
     ----------

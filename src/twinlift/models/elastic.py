@@ -1,4 +1,4 @@
-"""Full elastic-cable model in maximal coordinates (``equations.md`` §2).
+"""Full elastic-cable model in maximal coordinates (``docs/equations.md`` §2).
 
 The quadrotors are point masses with their own states ``x_Qj, v_Qj``; each cable is a spring–damper
 between quadrotor j and rod endpoint ``p_j = x_r + s_j L_r q_r`` (``s_1 = −1``, ``s_2 = +1``):

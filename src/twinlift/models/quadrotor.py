@@ -1,4 +1,4 @@
-"""Quadrotor attitude dynamics on SO(3) (``equations.md`` §2, last line; §5).
+"""Quadrotor attitude dynamics on SO(3) (``docs/equations.md`` §2, last line; §5).
 
     Ṙ_j = R_j hat(Ω_j),     J_Q Ω̇_j = M_j − Ω_j × J_Q Ω_j
 

@@ -1,4 +1,4 @@
-"""Reduced (inelastic-cable) model with the tension solve (``equations.md`` §3).
+"""Reduced (inelastic-cable) model with the tension solve (``docs/equations.md`` §3).
 
 With taut cables of length ``L_c`` the quadrotors are not states: ``x_Qj = p_j − L_c q_j``.
 Given the state and the thrust forces ``u_j``, the cable tensions solve the 2×2 SPD system

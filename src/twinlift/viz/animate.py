@@ -18,7 +18,7 @@ duck-typed result (nothing is imported from the rest of twinlift)::
     result.attitudes          optional (n, 2, 3, 3) R_j (columns: body axes in the inertial frame)
 
 Without attitudes the body z axis of quadrotor j is drawn along its thrust ``u_j`` (and its x
-axis towards the heading e1, as the attitude layer's ``R_jd`` of ``equations.md`` §5).
+axis towards the heading e1, as the attitude layer's ``R_jd`` of ``docs/equations.md`` §5).
 
 Frames are decimated in time: frame k shows the sample nearest ``t_0 + k·speed/fps``, at most
 ``max_frames`` frames (the frame rate is lowered to fit, never the playback speed).
@@ -111,7 +111,7 @@ def body_frames(result: Any, idx: np.ndarray) -> np.ndarray:
     """``R_j`` at the samples ``idx``: (m, 2, 3, 3), columns b1, b2, b3.
 
     From ``result.attitudes`` when the run has them; else ``b3 = u_j/|u_j|`` and
-    ``b1 ∝ −hat(b3)² e1`` (the heading e1, as ``R_jd`` of ``equations.md`` §5), falling back to
+    ``b1 ∝ −hat(b3)² e1`` (the heading e1, as ``R_jd`` of ``docs/equations.md`` §5), falling back to
     e2 where the thrust is horizontal along e1 and to e3 where the thrust is zero.
     """
     attitudes = getattr(result, "attitudes", None)
