@@ -453,10 +453,21 @@ def run_paper_baseline(duration: float = 20.0, dt: float = 0.002, J_r: float | N
 
 
 # --------------------------------------------------------------------------------------------
-# Conformance vectors (/work/shared/vectors/README.md)
+# Conformance vectors (tests/data/README.md)
 # --------------------------------------------------------------------------------------------
 
-DEFAULT_VECTORS = Path("/work/shared/vectors/controller_vectors.json")
+
+def default_vectors_path() -> Path:
+    """The repository's conformance vectors, or ``$TWINLIFT_VECTORS``: the lookup of
+    ``tests/_vectors.py`` (standard library only), loaded by file path so that this module still
+    imports nothing of ``twinlift`` or the test suite's package layout."""
+    import importlib.util
+
+    helper = Path(__file__).resolve().parents[1] / "tests" / "_vectors.py"
+    spec = importlib.util.spec_from_file_location("_twinlift_vectors_lookup", helper)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module.vectors_path()
 
 
 def _case_inputs(case: dict) -> tuple[State, Desired, Parameters, Gains]:
@@ -482,8 +493,9 @@ def _relative_error(mine, expected) -> float:
     return diff / scale if scale > 0.0 else diff
 
 
-def check_against_vectors(path: str | Path = DEFAULT_VECTORS) -> dict:
-    """Compare this transcription with the conformance vectors (every case in the file).
+def check_against_vectors(path: str | Path | None = None) -> dict:
+    """Compare this transcription with the conformance vectors (every case in the file; ``path``
+    defaults to :func:`default_vectors_path`).
 
     The controller is fed each case's inputs; the reduced plant is fed the case's
     ``reduced_plant.inputs`` (README step 4). Every output field is compared as a whole with
@@ -496,7 +508,7 @@ def check_against_vectors(path: str | Path = DEFAULT_VECTORS) -> dict:
     Lissajous curve) and ``tolerance_rule_passed`` (the README rule with its per-field rtol and
     atol = 1e-14, applied to the controller and reduced-plant fields).
     """
-    data = json.loads(Path(path).read_text())
+    data = json.loads(Path(default_vectors_path() if path is None else path).read_text())
     tol = data["tolerances"]
     chain = set(tol["derivative_chain_fields"])
     worst = {"u": 0.0, "reduced_plant": 0.0, "controller": 0.0, "desired": 0.0}

@@ -17,7 +17,7 @@ sys.path.insert(0, str(BENCHMARKS_DIR))
 
 import numpy_baseline  # noqa: E402
 
-VECTORS = Path("/work/shared/vectors/controller_vectors.json")
+from _vectors import vectors_path  # noqa: E402
 
 # The two implementations evaluate the same formulas in a different order of operations
 # (compiled code, possible fused multiply-adds, another grouping of sums and products), so they
@@ -61,7 +61,7 @@ def twinlift_result():
 
 
 def test_baseline_matches_conformance_vectors():
-    worst = numpy_baseline.check_against_vectors(VECTORS)
+    worst = numpy_baseline.check_against_vectors(vectors_path())
     assert worst["tolerance_rule_passed"]
     assert worst["u"] < 1e-10
     assert worst["reduced_plant"] < 1e-10

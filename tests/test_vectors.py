@@ -1,4 +1,4 @@
-"""Conformance vectors (shared/vectors): every intermediate of the controller and the plants.
+"""Conformance vectors (tests/data/): every intermediate of the controller and the plants.
 
 Each case's inputs are fed as written; every output field is compared as a whole with
 ``norm(mine − expected) <= rtol·norm(expected) + atol`` at the tolerances the file states.
@@ -6,35 +6,20 @@ Each case's inputs are fed as written; every output field is compared as a whole
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
-from pathlib import Path
 
 import numpy as np
 import pytest
 
+from _vectors import DEFAULT_PATH, ENV_VAR, SHA256, vectors_path
 from twinlift.control.geometric import control_terms_dict
 from twinlift.layout import GAIN_FIELDS, PARAM_FIELDS, STATE_FIELDS, STATE_SIZE
 from twinlift.models.reduced import reduced_outputs_dict
 
-
-def _vectors_path() -> Path:
-    env = os.environ.get("TWINLIFT_VECTORS")
-    if env:
-        return Path(env)
-    here = Path(__file__).resolve()
-    for parent in here.parents:
-        candidate = parent / "shared" / "vectors" / "controller_vectors.json"
-        if candidate.exists():
-            return candidate
-        candidate = parent.parent / "shared" / "vectors" / "controller_vectors.json"
-        if candidate.exists():
-            return candidate
-    pytest.fail("conformance vectors not found: set TWINLIFT_VECTORS or keep ../shared beside "
-                "the checkout")
-
-
-VECTORS = json.loads(_vectors_path().read_text())
+VECTORS_PATH = vectors_path()
+VECTORS = json.loads(VECTORS_PATH.read_text())
 CASES = VECTORS["cases"]
 TOL = VECTORS["tolerances"]
 DERIVATIVE_FIELDS = set(TOL["derivative_chain_fields"])
@@ -71,6 +56,14 @@ def _inputs(case):
     xd = np.array([desired["x_d"][f"d{k}"] for k in range(5)])
     qd = np.array([desired["q_r_d"][f"d{k}"] for k in range(5)])
     return x, xd, qd, params, gains
+
+
+@pytest.mark.skipif(bool(os.environ.get(ENV_VAR)), reason=f"{ENV_VAR} points to another file")
+def test_data_file_is_unchanged():
+    """The repository copy is byte for byte the file as received (an accidental edit fails here)."""
+    assert VECTORS_PATH == DEFAULT_PATH
+    digest = hashlib.sha256(DEFAULT_PATH.read_bytes()).hexdigest()
+    assert digest == SHA256, f"{DEFAULT_PATH}: SHA-256 {digest}, expected {SHA256}"
 
 
 def test_file_has_eight_cases():
