@@ -60,7 +60,7 @@ def test_the_digest_sees_one_ulp_and_nothing_else():
     """Rerunning gives the same digest; one ulp in the initial rod position changes it."""
     sc, _ = SINGLE["paper"]
     x_r = list(sc.initial.x_r)
-    x_r[0] = float(np.nextafter(x_r[0], 1.0))
+    x_r[0] = float(np.nextafter(x_r[0], np.inf))
     moved = sc.replace({"initial.x_r": tuple(x_r)})
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", tl.InitialStateProjectedWarning)

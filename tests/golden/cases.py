@@ -71,7 +71,10 @@ def single_cases() -> dict[str, tuple[tl.Scenario, dict]]:
 
 def batch_cases() -> dict[str, tl.Scenario]:
     """name -> scenario with a ``[sweep]`` table; euler runs the lanes kernel, rk4 the AoS one."""
-    base = tl.Scenario.preset("paper").replace({"solver.duration": 2.0, "sweep": BATCH_SWEEP})
+    # J_r pinned to the paper's value: the m_r sweep then leaves J_r alone, as it did when the
+    # digests were first computed (the rule "J_r follows m_r and L_r" came later)
+    base = tl.Scenario.preset("paper").replace({"solver.duration": 2.0, "sweep": BATCH_SWEEP,
+                                                "params.J_r": (2.0 / 3.0) * 0.5 * 1.0**2})
     return {
         "batch-euler-lanes": base,
         "batch-rk4-aos": base.replace({"solver.integrator": "rk4", "solver.dt": 4e-3}),
