@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test bench bench-full lint clean
+.PHONY: demo test test-stress bench bench-full lint clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -20,9 +20,30 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
 
+# `make test` while two busy loops occupy two cores, STRESS_RUNS times in a row (stops at the
+# first failure). The loops are killed by pid on every exit (success, failure, Ctrl-C); the exit
+# code is the suite's.
+STRESS_RUNS ?= 1
+test-stress: $(STAMP)
+	@$(BIN)/python -c "while True: pass" & b1=$$!; \
+	$(BIN)/python -c "while True: pass" & b2=$$!; \
+	trap 'kill $$b1 $$b2 2>/dev/null; wait $$b1 $$b2 2>/dev/null' EXIT; \
+	trap 'exit 130' INT; trap 'exit 143' TERM; \
+	status=0; i=1; \
+	while [ $$i -le $(STRESS_RUNS) ]; do \
+		if $(BIN)/python -m pytest -q; then \
+			echo "stress run $$i/$(STRESS_RUNS): passed"; \
+		else \
+			status=$$?; echo "stress run $$i/$(STRESS_RUNS): failed"; break; \
+		fi; \
+		i=$$((i + 1)); \
+	done; \
+	exit $$status
+
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_simulate.py
 	$(BIN)/python benchmarks/bench_batch.py --quick
+	$(BIN)/python benchmarks/bench_startup.py
 
 bench-full: $(STAMP)
 	$(BIN)/python benchmarks/bench_simulate.py

@@ -149,13 +149,13 @@ def counting_version(func, cache: dict):
 def flops_per_step() -> dict:
     """Counted operations of one recorded sample + Euler step of the batch kernel's loop body."""
     import twinlift as tl
-    from twinlift import batch
+    from twinlift import metrics
     from twinlift.control.geometric import control_terms, error_norms_into
+    from twinlift.engine.compile import project_initial_state
     from twinlift.integrators import closed_loop_step
     from twinlift.layout import INT_EULER
     from twinlift.models.reduced import disturbance_terms, solve_tensions_disturbed
     from twinlift.reference import sample_reference
-    from twinlift.simulate import project_initial_state
 
     sc = tl.Scenario.preset("paper")
     x, _ = project_initial_state(sc.initial.to_array(), warn=False)
@@ -173,7 +173,7 @@ def flops_per_step() -> dict:
     f_dist = counting_version(disturbance_terms, cache)
     f_tension = counting_version(solve_tensions_disturbed, cache)
     f_step = counting_version(closed_loop_step, cache)
-    f_magnitude = counting_version(batch.error_magnitude, cache)
+    f_magnitude = counting_version(metrics.error_magnitude, cache)
     p = counted(sc.params.to_array())
     g = counted(sc.gains.to_array())
     xc, xdc, qdc = counted(x), counted(xd), counted(qd)

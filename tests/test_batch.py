@@ -16,7 +16,7 @@ import pandas as pd
 import pytest
 
 import twinlift as tl
-from twinlift import batch
+from twinlift import batch, metrics
 from twinlift.layout import ERROR_NAMES, INT_EULER, P_M_R, STATE_SIZE
 from twinlift.sampling import (
     InitialVariations,
@@ -140,8 +140,14 @@ def test_plant_controller_mismatch_equals_the_simulate_kernel():
         assert [row[f"max.{e}"] for e in ERROR_NAMES] == errors.max(axis=0).tolist()
         assert [row["tension_min.T1"], row["tension_min.T2"]] == tensions.min(axis=0).tolist()
         assert row["u_peak.u1"] == np.linalg.norm(inputs[:, 0], axis=1).max()
-    _, notes = batch.sample_scenario(sc, table, 0)
-    assert notes and "mismatch" in notes[0]
+    # the mismatch is written as [controller.params]: simulate replays the row exactly
+    one, notes = batch.sample_scenario(sc, table, 0)
+    assert not notes and one.mismatched
+    assert (one.controller_params.to_array() == arrays.p_ctrl[0]).all()
+    assert (one.params.to_array() == arrays.p_plant[0]).all()
+    res = tl.simulate(one)
+    assert [table.iloc[0][f"final.{e}"] for e in ERROR_NAMES] == [
+        res.errors[e][-1] for e in ERROR_NAMES]
 
 
 def test_per_sample_random_disturbances_match_the_kernel_with_the_same_values():
@@ -214,11 +220,11 @@ def test_settling_time_has_one_definition():
         res = tl.simulate(_short(6.0, **changes))
         z = np.linalg.norm(res.error_array, axis=1)
         for k in range(0, res.t.size, 97):
-            assert batch.error_magnitude(res.error_array[k]) == z[k]
+            assert metrics.error_magnitude(res.error_array[k]) == z[k]
         for fraction in (0.02, 0.1, 0.5):
-            assert batch.settling_time(res.error_array, res.t, fraction) == \
+            assert metrics.settling_time(res.error_array, res.t, fraction) == \
                 res.settling_time(fraction)
-    assert batch.settling_time(np.zeros((0, 8)), np.zeros(0)) is None
+    assert metrics.settling_time(np.zeros((0, 8)), np.zeros(0)) is None
 
 
 def test_convergence_criterion():

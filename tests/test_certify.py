@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import warnings
 
 import numpy as np
@@ -22,6 +23,7 @@ import twinlift as tl
 from twinlift.analysis import certify
 from twinlift.analysis import lyapunov as ly
 from twinlift.analysis.certify import (
+    CONDITION_MEANINGS,
     add_certify_parser,
     add_disturb_parser,
     cmd_certify,
@@ -69,6 +71,26 @@ def test_a_smaller_domain_is_certified_a_priori_but_not_the_paper_start(paper_re
     assert cert.lambda_W > 0.0 and cert.level > 0.0
     assert paper_report.region_V0 > 1e3 * cert.level
     assert paper_report.as_dict()["region"]["initial_state_certified"] is False
+
+
+def test_summary_names_the_conditions_in_words_and_prints_one_V0(paper_report):
+    text = paper_report.summary_text()
+    # every condition of Theorem 4.1 is explained, in words, before it is used
+    for number in ("1", "2", "3", "3b"):
+        assert f"condition {number:<2}  {CONDITION_MEANINGS[number]}" in text
+    assert "V decreases" in text and "stay in the domain" in text
+    # a failing condition is named with its meaning, never as shorthand
+    assert "condition 2 (V decreases, lambda_min(W) > 0) fails: lambda_min(W) = -2.7" in text
+    for shorthand in ("fails 2", "fails 1", "c's", "x template", "x visited"):
+        assert shorthand not in text
+    assert "the free constants c_x, c_qr, c_qj" in text
+    # one V(0), defined: the region certificate's constants (the JSON's measured.V0 uses the
+    # a-posteriori constants and is a different number)
+    values = re.findall(r"V\(0\) = ([0-9.e+-]+)", text)
+    assert values == [f"{paper_report.region_V0:.4g}"]
+    assert "V(0) = 19.95 (with this certificate's free constants)" in text
+    assert f"{paper_report.region.scale:.3g} × the visited domain is certified" in text
+    assert "does not cover this run's start" in text
 
 
 def test_report_json_has_the_keys(paper_report):
@@ -121,6 +143,13 @@ def test_search_finds_certified_gains_whose_run_converges(paper_report):
     assert cs["V0_over_level"] < 0.5
     d = report.as_dict()["search"]
     assert d["certificate"]["certified"] is True and set(d["gains"]) == set(ly.GAIN_NAMES)
+    # what the searched gains certify, in one sentence without shorthand
+    text = report.summary_text()
+    line = next(ln for ln in text.splitlines() if ln.strip().startswith("the searched gains"))
+    assert f"certify {s.scale.scale:.3g} × the domain the 'paper' run visits" in line
+    assert f"(the scenario's own gains: {report.region.scale:.3g} ×)" in line
+    assert "every state with V <" in line and "1/s" in line
+    assert "template" not in line
 
 
 def test_shrink_initial_errors_scales_the_errors():
@@ -129,8 +158,8 @@ def test_shrink_initial_errors_scales_the_errors():
     free = ly.FreeConstants.fraction_of_sqrt_k(g, 0.3)
 
     def z0(s):
+        from twinlift.engine.compile import project_initial_state
         from twinlift.reference import sample_reference
-        from twinlift.simulate import project_initial_state
 
         x0, _ = project_initial_state(s.initial.to_array(), warn=False)
         xd, qd = sample_reference(s.reference, np.array([0.0]))
@@ -167,7 +196,9 @@ def test_cli_writes_json_and_exits_0(tmp_path, capsys):
     assert cmd_certify(parse([str(path), "--json", str(out),
                               "--domain", "0.005,0.005,0.05,0.05,0.05"])) == 0
     text = capsys.readouterr().out
-    assert "NOT certified" in text and "user domain" in text
+    assert "NOT certified" in text and "user domain given with --domain" in text
+    # condition 3 fails there (the start is far outside the level), named in words
+    assert "condition 3 (rod and cable direction errors stay in the domain) fails" in text
     data = json.loads(out.read_text())
     assert REQUIRED_KEYS <= set(data) and data["scenario"] == "short"
     assert data["user_domain"]["domain"]["psi_r"] == 0.005

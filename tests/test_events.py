@@ -126,8 +126,10 @@ def test_the_cli_exits_1_with_the_event_on_one_line(stopped, tmp_path, capsys):
     path = sc.save(tmp_path / "s.toml")
     out = tmp_path / "out"
     assert main(["run", str(path), "--out", str(out), "--no-figures", "--quiet"]) == 1
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and err[0].startswith("twinlift: run stopped: "), err
+    lines = capsys.readouterr().err.strip().splitlines()
+    # a step-size warning (solver.dt beyond the stability estimate) may come first
+    err = [line for line in lines if not line.startswith("twinlift: warning: solver.dt = ")]
+    assert len(err) == 1 and err[0].startswith("twinlift: run stopped: "), lines
     assert res.events[-1].message in err[0] and str(out) in err[0]
     back = tl.load_result(out / "run.h5")
     np.testing.assert_array_equal(back.state, res.state)  # the CLI run is the same run

@@ -1,4 +1,5 @@
-"""The paper's simulation (docs/equations.md §8), both presets: "paper" (J_r = 2/3 m_r L_r², what the
+"""The paper's simulation (docs/equations.md §8), both presets: "paper" (J_r = 2/3 m_r L_r², what
+the
 paper's equations use) and "paper-physical" (J_r = m_r L_r²/3).
 
 Measured (both presets agree to the digits shown unless stated):

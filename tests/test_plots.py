@@ -41,7 +41,7 @@ class FakeResult:
 
 
 def make_result(T: float = 20.0, h: float = 0.01, rate: float = 0.6, events=(),
-                name: str = "paper", slack: bool = False) -> FakeResult:
+                name: str = "paper", slack: bool = False, L_r: float = 1.0) -> FakeResult:
     """Synthetic run shaped like the paper's: Lissajous reference, decaying errors."""
     t = np.arange(0.0, T + h / 2, h)
     n = t.size
@@ -54,19 +54,21 @@ def make_result(T: float = 20.0, h: float = 0.01, rate: float = 0.6, events=(),
                     -0.5 * np.ones(n)], axis=1)
     offset = np.array([1.0 - 1.2 * 0.0, 4.9 - 4.2, -1.0 + 0.5])
     x_r = x_d + decay[:, None] * offset
+    # the rod turns about e3 (so its attitude changes visibly); half length L_r
+    q_r = np.stack([np.cos(0.1 * t), np.sin(0.1 * t), np.zeros(n)], axis=1)
     quads = np.empty((n, 2, 3))
-    quads[:, 0] = x_r + np.array([-1.0, 0.0, 1.0]) + 0.3 * decay[:, None]
-    quads[:, 1] = x_r + np.array([1.0, 0.0, 1.0]) - 0.3 * decay[:, None]
+    quads[:, 0] = x_r - L_r * q_r + np.array([0.0, 0.0, 1.0]) + 0.3 * decay[:, None]
+    quads[:, 1] = x_r + L_r * q_r + np.array([0.0, 0.0, 1.0]) - 0.3 * decay[:, None]
     u = np.zeros((n, 2, 3))
     u[:, :, 2] = 9.86 + 4.0 * decay[:, None] * np.cos(t)[:, None]
     u[:, 0, 0] = 0.5 * np.sin(t)
     tens = np.stack([2.45 + 1.5 * decay * np.sin(2 * t), 2.45 - 1.2 * decay * np.cos(3 * t)], 1)
     if slack:
         tens[:, 0] -= 3.0 * np.exp(-((t - 2.0) ** 2))
-    return FakeResult(t=t, errors=errors, inputs=u, tensions=tens, states={"x_r": x_r},
-                      quad_positions=quads, reference={"x_d": x_d},
-                      events=[FakeEvent(*e) for e in events],
-                      scenario=SimpleNamespace(name=name))
+    return FakeResult(t=t, errors=errors, inputs=u, tensions=tens,
+                      states={"x_r": x_r, "q_r": q_r}, quad_positions=quads,
+                      reference={"x_d": x_d}, events=[FakeEvent(*e) for e in events],
+                      scenario=SimpleNamespace(name=name, params=SimpleNamespace(L_r=L_r)))
 
 
 @pytest.fixture(scope="module")
@@ -86,7 +88,7 @@ def written(result, tmp_path_factory) -> dict:
     titles: list[tuple[str, str]] = []
     with pytest.MonkeyPatch.context() as mp:
         for builder in BUILDERS:
-            mp.setattr(plots, builder, _spy(getattr(plots, builder), refs, titles))
+            mp.setattr(_home(builder), builder, _spy(getattr(plots, builder), refs, titles))
         got = {
             "out": out,
             "slack": slack,
@@ -104,6 +106,11 @@ def written(result, tmp_path_factory) -> dict:
 
 
 BUILDERS = ("_build_figure2", "_build_figure3", "_build_tension", "_build_compare")
+
+
+def _home(name):
+    """The module that defines ``plots.<name>`` (its writers look the builder up there)."""
+    return sys.modules[getattr(plots, name).__module__]
 
 
 def _spy(builder, refs, titles=None):
@@ -314,16 +321,18 @@ def test_paper_figures(written, result):
     res = result
     out = written["out"] / "new" / "dir"
     got = written["paper"]
-    assert set(got) == {"figure2_errors", "figure3_paths"}
+    assert set(got) == {"figure2_errors", "figure2_errors_log", "figure3_paths"}
     assert sorted(p.name for p in out.iterdir()) == [
-        "figure2_errors.pdf", "figure2_errors.png", "figure3_paths.pdf", "figure3_paths.png"]
+        "figure2_errors.pdf", "figure2_errors.png", "figure2_errors_log.pdf",
+        "figure2_errors_log.png", "figure3_paths.pdf", "figure3_paths.png"]
     for paths in got.values():
         assert_png_ok(paths[0])
         assert_pdf_vector(paths[1])
-    # the first two figures built are paper_figures' Figure 2 and Figure 3
-    (b2, t2), (b3, t3) = written["titles"][:2]
-    assert (b2, b3) == ("_build_figure2", "_build_figure3")
-    assert res.scenario.name in t2 and "Figure 2" in t2
+    # the first three figures built are paper_figures' Figure 2 (linear, log) and Figure 3
+    (b2, t2), (b2l, t2l), (b3, t3) = written["titles"][:3]
+    assert (b2, b2l, b3) == ("_build_figure2", "_build_figure2", "_build_figure3")
+    assert res.scenario.name in t2 and "Figure 2" in t2 and "log" not in t2
+    assert "Figure 2" in t2l and "log scale" in t2l
     assert res.scenario.name in t3 and "Figure 3" in t3
 
 
@@ -361,7 +370,7 @@ def test_stem_with_suffix(result, tmp_path, monkeypatch):
 
 def test_rendered_figures_are_released(written):
     """After real PNG + PDF rendering nothing keeps the figures alive."""
-    assert written["n_built"] == 5
+    assert written["n_built"] == 6
     assert written["n_alive"] == 0
     if "matplotlib.pyplot" in sys.modules:
         assert sys.modules["matplotlib.pyplot"].get_fignums() == []
@@ -373,7 +382,7 @@ def test_repeated_calls_do_not_accumulate(result, tmp_path, monkeypatch, name):
     test_rendered_figures_are_released)."""
     refs: list[weakref.ref] = []
     for builder in BUILDERS:
-        monkeypatch.setattr(plots, builder, _spy(getattr(plots, builder), refs))
+        monkeypatch.setattr(_home(builder), builder, _spy(getattr(plots, builder), refs))
     monkeypatch.setattr(plots.Figure, "savefig", _fake_savefig)
     call = {
         "figure2": lambda i: plots.figure2_errors(result, tmp_path / f"a{i}"),
@@ -418,3 +427,148 @@ def test_figure2_t_max_zooms_time_axis(result):
         assert ax.get_xlim() == pytest.approx((0.0, 4.0))
         assert not event_lines(ax)  # the t = 5 s event is outside the window
     plots._close(fig)
+
+
+# ----------------------------------------------------------------------------- rod in Figure 3
+
+
+def rod_lines(ax) -> list:
+    return [ln for ln in ax.get_lines() if ln.get_gid() == "rod"]
+
+
+def test_figure3_draws_the_rod_and_cables_at_the_chosen_times(result):
+    fig = plots._build_figure3(result)
+    idx = plots.snapshot_indices(result.t)
+    assert idx[0] == 0 and idx[-1] == result.t.size - 1 and len(idx) == 4  # start, 2 inner, final
+    x_r, q_r = result.states["x_r"], result.states["q_r"]
+    L_r = result.scenario.params.L_r
+    for ax in (a for a in fig.axes if a.name == "3d"):
+        rods = rod_lines(ax)
+        assert len(rods) == len(idx)
+        for ln, i in zip(rods, idx, strict=True):
+            ends = np.array(ln.get_data_3d()).T  # (2, 3): p_1, p_2
+            np.testing.assert_allclose(np.linalg.norm(ends[1] - ends[0]), 2 * L_r, rtol=1e-12)
+            np.testing.assert_allclose(ends, [x_r[i] - L_r * q_r[i], x_r[i] + L_r * q_r[i]])
+        cables = [ln for ln in ax.get_lines() if ln.get_gid() == "cable"]
+        assert len(cables) == 2 * len(idx)
+        for k, ln in enumerate(cables):  # rod endpoint p_j -> quadrotor j, in drawing order
+            i, j = idx[k // 2], k % 2
+            seg = np.array(ln.get_data_3d()).T
+            np.testing.assert_allclose(seg[1], result.quad_positions[i, j])
+            np.testing.assert_allclose(seg[0], x_r[i] + (2 * j - 1) * L_r * q_r[i])
+    legend = " ".join(tx.get_text() for tx in fig.legends[0].get_texts())
+    assert "rod (length $2L_r$) at t = 0, 6.67, 13.3, 20 s" in legend and "cables" in legend
+    plots._close(fig)
+
+
+def test_figure3_rod_length_follows_L_r():
+    lengths = {}
+    for L_r in (0.5, 1.5):
+        fig = plots._build_figure3(make_result(T=6.0, L_r=L_r))
+        ax = fig.axes[0]
+        lengths[L_r] = {round(float(np.linalg.norm(np.diff(np.array(ln.get_data_3d()).T,
+                                                                axis=0))), 9)
+                        for ln in rod_lines(ax)}
+        plots._close(fig)
+    assert lengths == {0.5: {1.0}, 1.5: {3.0}}
+
+
+def test_figure3_rod_times_are_configurable_and_optional():
+    res = make_result(T=6.0)
+    fig = plots._build_figure3(res, rod_fractions=(0.5,))
+    (ln,) = rod_lines(fig.axes[0])
+    i = plots.snapshot_indices(res.t, (0.5,))[0]
+    assert res.t[i] == pytest.approx(3.0)
+    plots._close(fig)
+    res.states = {"x_r": res.states["x_r"]}  # no attitude recorded: the paths only
+    fig = plots._build_figure3(res)
+    assert not rod_lines(fig.axes[0])
+    assert "rod (" not in " ".join(tx.get_text() for tx in fig.legends[0].get_texts())
+    plots._close(fig)
+
+
+def test_figure3_has_equal_scale_on_all_axes(result):
+    fig = plots._build_figure3(result)
+    for ax in (a for a in fig.axes if a.name == "3d"):
+        spans = np.array([np.diff(ax.get_xlim3d()), np.diff(ax.get_ylim3d()),
+                          np.diff(ax.get_zlim3d())]).ravel()
+        aspect = np.asarray(ax.get_box_aspect())  # includes the zoom: compare the ratios
+        np.testing.assert_allclose(aspect / aspect.max(), spans / spans.max(), rtol=1e-9)
+    plots._close(fig)
+
+
+# ----------------------------------------------------------------------------- log error views
+
+
+def test_figure2_log_draws_zeros_at_the_floor_with_a_note():
+    res = make_result(T=3.0)
+    res.errors["e_qr"][:] = 0.0
+    res.errors["e_wr"][100:] = 0.0  # converged exactly
+    fig = plots._build_figure2(res, log=True)
+    ax = fig.axes[1]
+    lines = {ln.get_gid(): ln for ln in ax.get_lines()}
+    floor = res.errors["e_wr"].max() * 10.0 ** (-plots._LOG_FLOOR_DECADES)
+    np.testing.assert_allclose(lines["e_qr"].get_ydata(), floor)
+    np.testing.assert_allclose(lines["e_wr"].get_ydata()[100:], floor)
+    assert ax.get_ylim()[0] < floor  # the floored stretch is visible, not on the spine
+    (note,) = [tx for tx in ax.texts if tx.get_gid() == "log_floor_note"]
+    assert "drawn at" in note.get_text() and f"{floor:.0e}" in note.get_text()
+    assert not [tx for tx in fig.axes[0].texts if tx.get_gid() == "log_floor_note"]
+    plots._close(fig)
+
+
+def test_every_error_figure_has_log_axes(written):
+    fig = plots._build_figure2(written["slack"], log=True)
+    assert [ax.get_yscale() for ax in fig.axes[:4]] == ["log"] * 4
+    plots._close(fig)
+    fig = plots._build_compare([written["slack"]], ["r"])
+    assert all(ax.get_yscale() == "log" for ax in fig.axes)
+    plots._close(fig)
+    assert written["paper"]["figure2_errors_log"][0].exists()
+
+
+# ----------------------------------------------------------------------------- structure
+
+from figure_checks import layout_problems  # noqa: E402
+
+
+@pytest.mark.parametrize("name", ["figure2", "figure2_log", "figure3", "tension", "compare"])
+def test_figures_have_no_clipped_text_missing_legend_or_twice_labels(result, name):
+    runs = [make_result(rate=r, T=10.0) for r in (0.3, 0.6, 1.2)]
+    slack = make_result(slack=True, events=[(2.0, "slack", "cable 1 went slack")])
+    fig = {
+        "figure2": lambda: plots._build_figure2(result),
+        "figure2_log": lambda: plots._build_figure2(
+            result, log=True, title=plots._titled("Figure 2, log scale: configuration errors "
+                                                  "and control magnitude", result)),
+        "figure3": lambda: plots._build_figure3(
+            result, title=plots._titled("Figure 3: load and quadrotor positions", result)),
+        "tension": lambda: plots._build_tension(slack),
+        "compare": lambda: plots._build_compare(runs, ["slow", "nominal", "fast"],
+                                                title="three decay rates"),
+    }[name]()
+    assert layout_problems(fig) == []
+    plots._close(fig)
+
+
+def test_layout_checks_catch_what_they_claim():
+    """The checks can fail: a title wider than the figure, two series without a legend, and
+    "z [m]" on two axes of one 3-D view are each reported."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(2.0, 2.0))
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot(1, 1, 1)
+    ax.plot([0, 1], label="a")
+    ax.plot([1, 0], label="b")
+    fig.suptitle("a title that is much wider than this small figure can hold")
+    problems = layout_problems(fig)
+    assert any(p.startswith("clipped text") for p in problems)
+    assert any(p.startswith("no legend") for p in problems)
+    fig3 = Figure()
+    FigureCanvasAgg(fig3)
+    ax3 = fig3.add_subplot(1, 1, 1, projection="3d")
+    ax3.set_ylabel("z [m]")
+    ax3.set_zlabel("z [m]")
+    assert layout_problems(fig3) == ["axis label twice: 'z [m]'"]

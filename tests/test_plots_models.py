@@ -107,7 +107,9 @@ def written(runs, tmp_path_factory) -> dict:
     got: dict = {"out": out, "model": {}, "paper": {}}
     with pytest.MonkeyPatch.context() as mp:
         for name in NEW_BUILDERS:
-            mp.setattr(plots, name, _spy(getattr(plots, name), refs))
+            # patch the builder where it is defined: the writers look it up there
+            mp.setattr(sys.modules[getattr(plots, name).__module__], name,
+                       _spy(getattr(plots, name), refs))
         for name in ("reduced", "elastic", "full", "drop"):
             got["model"][name] = plots.model_figures(runs[name], out / name)
         for name in ("reduced", "elastic", "full"):
@@ -165,7 +167,7 @@ UNIT = re.compile(r"\[[^\]]+\]")
 
 FILES = ([(run, name) for run, names in APPLICABLE.items() for name in sorted(names)]
          + [(run, fig) for run in ("reduced", "elastic", "full")
-            for fig in ("figure2_errors", "figure3_paths")])
+            for fig in ("figure2_errors", "figure2_errors_log", "figure3_paths")])
 
 
 @pytest.mark.parametrize(("run", "figure"), FILES, ids=[f"{r}-{f}" for r, f in FILES])
@@ -456,8 +458,8 @@ def test_spans():
 
 
 def test_rendered_figures_are_released(written):
-    # 4 model_figures calls (1 + 2 + 4 + 2 figures), 3 x paper_figures (2 each), compare
-    assert written["n_built"] == 9 + 6 + 1
+    # 4 model_figures calls (1 + 2 + 4 + 2 figures), 3 x paper_figures (3 each), compare
+    assert written["n_built"] == 9 + 9 + 1
     assert written["n_alive"] == 0
     if "matplotlib.pyplot" in sys.modules:
         assert sys.modules["matplotlib.pyplot"].get_fignums() == []
@@ -465,3 +467,46 @@ def test_rendered_figures_are_released(written):
 
 def test_rcparams_not_leaked(written):
     assert written["rc_changed"] == set()
+
+
+# ----------------------------------------------------------------------------- structure
+
+from figure_checks import layout_problems  # noqa: E402
+
+
+@pytest.mark.parametrize("run", ["reduced", "elastic", "full", "drop", "diverging"])
+def test_figures_have_no_clipped_text_missing_legend_or_twice_labels(runs, run):
+    """Every figure a run gets, drawn: no text outside the figure, a legend wherever several
+    series are drawn, no axis label twice in one axes; error figures have log axes."""
+    res = runs[run]
+    builders = {"figure2": plots._build_figure2,
+                "figure2_log": lambda r: plots._build_figure2(r, log=True),
+                "figure3": plots._build_figure3, "tensions": plots._build_tension,
+                "cable_stretch": plots._build_cable_stretch, "thrust": plots._build_thrust,
+                "attitude_errors": plots._build_attitude_errors}
+    names = ["figure2", "figure2_log", "figure3", *plots.applicable_figures(res)]
+    for name in names:
+        fig = builders[name](res)
+        assert layout_problems(fig) == [], (run, name)
+        if name in ("figure2_log", "attitude_errors"):
+            assert fig.axes[0].get_yscale() == "log", (run, name)
+        plots._close(fig)
+
+
+def test_figure3_rod_on_the_elastic_plant(runs):
+    """The rod is 2 L_r long at every snapshot; the cables end at the elastic plant's measured
+    quadrotor positions."""
+    res = runs["full"]
+    fig = plots._build_figure3(res)
+    ax = fig.axes[0]
+    idx = plots.snapshot_indices(res.t)
+    rods = [ln for ln in ax.get_lines() if ln.get_gid() == "rod"]
+    cables = [ln for ln in ax.get_lines() if ln.get_gid() == "cable"]
+    assert len(rods) == len(idx) and len(cables) == 2 * len(idx)
+    for ln in rods:
+        ends = np.array(ln.get_data_3d()).T
+        assert np.linalg.norm(ends[1] - ends[0]) == pytest.approx(2 * res.scenario.params.L_r)
+    for k, ln in enumerate(cables):
+        np.testing.assert_allclose(np.array(ln.get_data_3d()).T[1],
+                                   res.quad_positions[idx[k // 2], k % 2])
+    plots._close(fig)

@@ -22,8 +22,8 @@ def test_presets_follow_equations_section_8():
     assert (paper.solver.integrator, paper.solver.dt, paper.solver.duration) == ("euler", 0.002,
                                                                                   20.0)
     assert paper.solver.n_steps == 10_000
-    # both presets differ in J_r only
-    assert paper.replace({"params.J_r": physical.params.J_r}, name=physical.name,
+    # both presets differ in the rod-inertia rule only
+    assert paper.replace({"params.J_r_rule": "uniform"}, name=physical.name,
                          description=physical.description) == physical
 
 
@@ -43,7 +43,7 @@ def test_toml_round_trip_is_identity(name, tmp_path):
 
 def test_uniform_rod_default_when_J_r_omitted():
     data = tl.Scenario.preset("paper").to_dict()
-    del data["params"]["J_r"]
+    del data["params"]["J_r_rule"]
     sc = tl.Scenario.from_dict(data)
     assert sc.params.rod_inertia == pytest.approx(0.5 / 3)
     assert sc.params.j_r == pytest.approx(0.5 / 3)

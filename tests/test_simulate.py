@@ -10,6 +10,8 @@ import pytest
 
 import twinlift as tl
 from twinlift.disturbances import CHANNELS, Disturbance, DisturbanceChannel
+from twinlift.engine import driver
+from twinlift.events import STATUS_COMPLETED, STATUS_INTERRUPTED
 from twinlift.models.reduced import accelerations, disturbance_terms, solve_tensions_disturbed
 
 sim = importlib.import_module("twinlift.simulate")  # the package re-exports the function
@@ -29,7 +31,7 @@ def _short(**changes):
 @pytest.mark.parametrize("integrator", ["euler", "rk4-zoh", "rk4"])
 def test_chunked_run_is_bit_identical(integrator, monkeypatch):
     whole = tl.simulate(_short(), integrator=integrator)
-    monkeypatch.setattr(sim, "CHUNK", 7)
+    monkeypatch.setattr(driver, "CHUNK", 7)
     pieces = tl.simulate(_short(), integrator=integrator)
     for name in ("state", "inputs", "tensions", "error_array"):
         np.testing.assert_array_equal(getattr(pieces, name), getattr(whole, name))
@@ -42,10 +44,10 @@ def test_keyboard_interrupt_keeps_the_samples_computed():
         calls.append((k0, k1))
         if len(calls) == 3:
             raise KeyboardInterrupt
-        return k1, sim.STATUS_COMPLETED
+        return k1, STATUS_COMPLETED
 
-    n, status = sim._run_in_chunks(run_chunk, 3 * sim.CHUNK + 5, progress=False, label="x")
-    assert status == sim.STATUS_INTERRUPTED and n == 2 * sim.CHUNK
+    n, status = driver.run_in_chunks(run_chunk, 3 * driver.CHUNK + 5, progress=False, label="x")
+    assert status == STATUS_INTERRUPTED and n == 2 * driver.CHUNK
 
 
 def test_interrupted_simulation_returns_partial_result(monkeypatch):
@@ -58,7 +60,7 @@ def test_interrupted_simulation_returns_partial_result(monkeypatch):
             raise KeyboardInterrupt
         return real(*args)
 
-    monkeypatch.setattr(sim, "CHUNK", 50)
+    monkeypatch.setattr(driver, "CHUNK", 50)
     monkeypatch.setattr(sim, "run_closed_loop", interrupt_on_second_chunk)
     res = tl.simulate(_short())
     assert res.status == "interrupted" and not res.ok and res.t.size == 50

@@ -5,12 +5,14 @@ The Dask tests run a LocalCluster of 2 worker processes on the loopback interfac
 
 from __future__ import annotations
 
+import fnmatch
 import json
+import math
 import os
 import signal
 import threading
-import time
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -18,6 +20,7 @@ import pytest
 
 import twinlift as tl
 from twinlift import batch, sweep
+from twinlift.cli import main
 from twinlift.layout import ERROR_NAMES
 
 
@@ -27,6 +30,9 @@ def _quiet_projection():
         warnings.simplefilter("ignore", tl.InitialStateProjectedWarning)
         yield
 
+
+#: bound (s) of every wait on a child process or a worker: reached only when something is broken
+CHILD_WAIT = 600
 
 SWEEP_TABLE = {
     "samples": 24, "seed": 4, "method": "lhs", "chunk_size": 5, "window": 0.1, "tolerance": 0.5,
@@ -73,20 +79,38 @@ def test_in_process_sweep_writes_everything(in_process):
     pd.testing.assert_frame_equal(direct, table, check_exact=True)
 
 
-def test_worst_cases_rerun_alone(in_process):
+def _replayed_metrics(row, summary):
+    """(sweep table, simulate summary) pairs of every metric both report."""
+    pairs = [(row[f"final.{e}"], summary["final"][e]) for e in ERROR_NAMES]
+    pairs += [(row[f"max.{e}"], summary["max"][e]) for e in ERROR_NAMES]
+    pairs += [(row["tension_min.T1"], summary["tension_min"][0]),
+              (row["tension_min.T2"], summary["tension_min"][1]),
+              (row["u_peak.u1"], summary["u_peak"][0]), (row["u_peak.u2"], summary["u_peak"][1])]
+    return pairs
+
+
+def test_worst_cases_rerun_alone(in_process, tmp_path):
+    """The sweep perturbs the plant's m_r only (a plant-controller mismatch): each worst case
+    is written with [controller.params] and ``twinlift run`` replays its metrics bit for bit."""
     worst = json.loads((in_process.out / "sweep.json").read_text())["worst"]
     order = sweep._worst_order(in_process.table)
     assert [w["sample"] for w in worst] == [int(in_process.table.index[p]) for p in order[:5]]
-    entry = worst[0]
-    one = tl.load_scenario(in_process.out / entry["scenario_toml"])
-    assert not entry["reproducible_with_run"]  # m_r perturbs the plant only (mismatch)
-    # with the controller told the same m_r the run is reproduced exactly
-    fixed = in_process.table.loc[[entry["sample"]]].copy()
-    fixed["controller.params.m_r"] = fixed["params.m_r"]
-    row = batch.simulate_batch(_scenario(), fixed[[c for c in fixed if c.startswith(
-        ("params.", "controller.", "gains.", "initial."))]]).iloc[0]
-    res = tl.simulate(one)
-    assert [row[f"final.{e}"] for e in ERROR_NAMES] == [res.errors[e][-1] for e in ERROR_NAMES]
+    for entry in worst:
+        assert entry["reproducible_with_run"], entry
+        path = in_process.out / entry["scenario_toml"]
+        one = tl.load_scenario(path)
+        row = in_process.table.loc[entry["sample"]]
+        nominal = tl.Scenario.preset("paper").params
+        assert one.params.m_r == row["params.m_r"] != nominal.m_r
+        assert one.mismatched and one.controller_params.m_r == nominal.m_r  # as in the batch
+        assert one.controller_params.rod_inertia == nominal.rod_inertia
+        out = tmp_path / f"replay-{entry['sample']}"
+        assert main(["run", str(path), "--out", str(out), "--no-figures", "--quiet"]) == 0
+        summary = json.loads((out / "summary.json").read_text())
+        for in_table, replayed in _replayed_metrics(row, summary):
+            assert in_table == replayed, (entry["sample"], in_table, replayed)
+        assert row["settling_time"] == summary["settling_time"] or (
+            math.isnan(row["settling_time"]) and summary["settling_time"] is None)
 
 
 def test_chunk_size_and_seed(in_process, tmp_path):
@@ -160,10 +184,31 @@ def test_local_cluster_gives_the_same_table(in_process, cluster, tmp_path):
     pd.testing.assert_frame_equal(on_dask_7.table, in_process.table, check_exact=True)
 
 
-def test_a_worker_killed_mid_run_still_gives_every_sample_once(cluster, tmp_path):
+def test_a_worker_killed_mid_run_still_gives_every_sample_once(cluster, tmp_path,
+                                                              monkeypatch):
+    distributed = pytest.importorskip("distributed")
     sc = _scenario(duration=1.0, samples=120, chunk_size=6)
     expected = batch.simulate_batch(sc, tl.sampling.draw_samples(sc.sweep, scenario=sc))
     out = tmp_path / "killed"
+    token = os.urandom(6).hex()
+    started_name, killed_name = f"twinlift-test-started-{token}", f"twinlift-test-killed-{token}"
+    started, killed = distributed.Queue(started_name), distributed.Event(killed_name)
+
+    def chunk_10_waits_to_be_killed(problem, samples, parallel=None, threads=None):
+        # runs on a worker (pickled by value): chunk 10 reports its worker's pid and waits
+        # there until the test has killed that worker; its retry runs normally
+        import os
+
+        import distributed
+
+        from twinlift import sweep
+
+        if int(samples.index[0]) == 60 and not distributed.Event(killed_name).is_set():
+            distributed.Queue(started_name).put(os.getpid())
+            distributed.Event(killed_name).wait(CHILD_WAIT)
+        return sweep.run_chunk(problem, samples, parallel, threads)
+
+    monkeypatch.setattr(sweep, "run_chunk", chunk_10_waits_to_be_killed)
     result = {}
 
     def run():
@@ -172,25 +217,20 @@ def test_a_worker_killed_mid_run_still_gives_every_sample_once(cluster, tmp_path
 
     thread = threading.Thread(target=run)
     thread.start()
-    killed = None
-    deadline = time.monotonic() + 60
-    while killed is None and thread.is_alive() and time.monotonic() < deadline:
-        busy = [w for w, keys in cluster.processing().items()
-                if any(str(k).startswith("twinlift-chunk") for k in keys)]
-        if busy and len(list((out / "chunks").glob("chunk-*.npz"))) >= 1:
-            pid = cluster.run(os.getpid, workers=[busy[0]])[busy[0]]
-            os.kill(pid, signal.SIGKILL)  # the nanny restarts it; its chunks are rescheduled
-            killed = pid
-        time.sleep(0.01)
-    thread.join(120)
-    assert killed is not None, "the sweep finished before a worker could be killed"
+    try:
+        pid = started.get(timeout=CHILD_WAIT)  # chunk 10 is running on that worker
+        os.kill(pid, signal.SIGKILL)  # the nanny restarts it; its chunks are rescheduled
+    finally:
+        killed.set()  # only now: the killed chunk cannot have finished before the kill
+        thread.join(CHILD_WAIT)
+    assert not thread.is_alive(), f"the sweep did not finish within {CHILD_WAIT} s"
     outcome = result["outcome"]
     assert outcome.status == "completed"
     table = outcome.table
     assert list(table.index) == list(range(120))  # every sample, once, in order
     assert sorted(outcome.chunks_run) == list(range(20))
     pd.testing.assert_frame_equal(table[expected.columns], expected, check_exact=True)
-    cluster.wait_for_workers(2, timeout=60)
+    cluster.wait_for_workers(2, timeout=CHILD_WAIT)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -229,27 +269,103 @@ def test_cli_exit_codes(tmp_path, capsys, monkeypatch):
     assert "cannot reach the Dask scheduler" in capsys.readouterr().err
 
 
+#: ``python -m twinlift.sweep`` in a child that handles SIGINT like a terminal's Ctrl-C (even
+#: when started with SIGINT ignored), prints a line on stdout when chunk 2 starts (chunks 0 and
+#: 1 are on disk then: in-process chunks run in order) and blocks there until a signal arrives,
+#: so that the test never races the sweep, however loaded the machine is
+SWEEP_CHILD = """
+import signal, sys
+signal.signal(signal.SIGINT, signal.default_int_handler)
+from twinlift import sweep
+real = sweep.run_chunk
+
+def run_chunk(problem, samples, *args, **kwargs):
+    if int(samples.index[0]) == 20:
+        print("twinlift-test: chunk 2 started", flush=True)
+        while True:
+            signal.pause()  # SIGINT raises KeyboardInterrupt here, inside the sweep's loop
+    return real(problem, samples, *args, **kwargs)
+
+sweep.run_chunk = run_chunk
+sys.exit(sweep.main(sys.argv[1:]))
+"""
+
+
 def test_sigint_during_a_sweep_keeps_the_finished_chunks(tmp_path):
     import subprocess
     import sys
 
     path = tmp_path / "s.toml"
-    _scenario(duration=5.0, samples=400, chunk_size=10).save(path)
+    _scenario(samples=60, chunk_size=10).save(path)
     out = tmp_path / "o"
-    proc = subprocess.Popen([sys.executable, "-m", "twinlift.sweep", "sweep", str(path), "--out",
-                             str(out), "--quiet", "--no-figures"], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and proc.poll() is None:
-        if len(list((out / "chunks").glob("chunk-*.npz"))) >= 2:
-            break
-        time.sleep(0.02)
-    assert proc.poll() is None, "the sweep ended before it could be interrupted"
-    proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=120)
+    with open(tmp_path / "stderr.txt", "w") as stderr:  # a file: it cannot fill and block
+        proc = subprocess.Popen([sys.executable, "-c", SWEEP_CHILD, "sweep", str(path), "--out",
+                                 str(out), "--quiet", "--no-figures"], stdout=subprocess.PIPE,
+                                stderr=stderr, text=True)
+    watchdog = threading.Timer(CHILD_WAIT, proc.kill)  # bounds the blocking read below
+    watchdog.start()
+    try:
+        lines = []
+        for line in proc.stdout:  # until the marker, or EOF if the child ends
+            lines.append(line)
+            if line.startswith("twinlift-test: chunk 2 started"):
+                break
+        else:
+            proc.wait(timeout=CHILD_WAIT)
+            pytest.fail(f"the sweep ended ({proc.returncode}) before chunk 2: {lines} "
+                        f"{(tmp_path / 'stderr.txt').read_text()}")
+        watchdog.cancel()
+        proc.send_signal(signal.SIGINT)
+        proc.communicate(timeout=CHILD_WAIT)
+    finally:
+        watchdog.cancel()
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    err = (tmp_path / "stderr.txt").read_text()
     assert proc.returncode == sweep.EXIT_INTERRUPTED, err
     assert "continue with --resume" in err
     table, attrs = sweep.load_sweep(out)
-    assert attrs["status"] == "partial" and 20 <= len(table) < 400
-    assert list(table.index) == list(range(len(table)))  # whole chunks, from the start
+    assert attrs["status"] == "partial"
+    assert list(table.index) == list(range(20))  # chunks 0 and 1, whole
     assert json.loads((out / "sweep.json").read_text())["status"] == "interrupted"
+    assert sorted(p.name for p in (out / "chunks").iterdir()) == [
+        "chunk-000000.npz", "chunk-000001.npz"]
+
+
+def test_a_chunk_file_appears_complete_under_its_final_name_only(tmp_path, monkeypatch):
+    (tmp_path / "chunks").mkdir()
+    seen = {}
+    real_replace = os.replace
+
+    def replace(src, dst):  # the moment the final name appears
+        seen["tmp"], seen["final"] = Path(src), Path(dst)
+        seen["listing_before"] = sorted(p.name for p in (tmp_path / "chunks").iterdir())
+        real_replace(src, dst)
+
+    monkeypatch.setattr(sweep.os, "replace", replace)
+    metrics, imetrics = np.ones((3, 2)), np.zeros((3, 1), np.int64)
+    sweep._save_chunk(tmp_path, 7, 21, 24, metrics, imetrics)
+    # while being written, nothing in the folder matches the finished-chunk pattern
+    assert not fnmatch.filter(seen["listing_before"], "chunk-*.npz"), seen["listing_before"]
+    assert seen["final"] == tmp_path / "chunks" / "chunk-000007.npz"
+    assert sweep._finished_chunks(tmp_path) == {7}
+    m, im = sweep._load_chunk(tmp_path, 7, 21, 24)
+    np.testing.assert_array_equal(m, metrics)
+    np.testing.assert_array_equal(im, imetrics)
+
+
+def test_ctrl_c_between_a_chunk_write_and_its_bookkeeping_keeps_the_chunk(tmp_path,
+                                                                          monkeypatch):
+    real = sweep._save_chunk
+
+    def save_then_interrupt(out, c, *args):
+        real(out, c, *args)
+        if c == 1:  # chunk 1 is on disk, but run_sweep has not recorded it yet
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(sweep, "_save_chunk", save_then_interrupt)
+    outcome = sweep.run_sweep(_scenario(), out=tmp_path / "o", progress=False, figures=False,
+                              worst=0)
+    assert outcome.status == "interrupted" and outcome.chunks_run == [0, 1]
+    assert list(outcome.table.index) == list(range(10))

@@ -11,62 +11,82 @@ Public API::
     tl.certify(sc)                            # Theorem 4.1 / 6.1 quantities (analysis.certify)
     tl.simulate_batch(sc, samples=10_000, seed=1)   # metrics of many scenarios (pandas table)
 
-Equations: ``docs/equations.md`` (corrected re-derivation of the paper); errata in ``docs/errata.md``.
+Equations: ``docs/equations.md`` (corrected re-derivation of the paper); errata in
+``docs/errata.md``.
+
+Every public name is loaded on first access (PEP 562), so ``import twinlift`` and the CLI's
+argument parsing import no NumPy, Numba, pydantic or matplotlib; ``dir(twinlift)`` and
+``__all__`` list them all.
 """
 
 from __future__ import annotations
 
-__version__ = "0.1.0"
+import importlib
+import sys
+import types
 
-from twinlift.errors import InitialStateProjectedWarning, ScenarioError
-from twinlift.events import Event
-from twinlift.io import load_result
-from twinlift.reference import (
-    ConstantAttitude,
-    LissajousPosition,
-    Reference,
-    RotatingAttitude,
-    SetpointPosition,
-    SinesPosition,
-)
-from twinlift.result import Result
-from twinlift.scenario import PRESETS, Scenario, load_scenario, scenario_from_toml
-from twinlift.simulate import simulate
+from twinlift._version import __version__ as __version__
+
+#: public name -> module that defines it (imported on first access)
+_LAZY: dict[str, str] = {
+    "InitialStateProjectedWarning": "twinlift.errors",
+    "ScenarioError": "twinlift.errors",
+    "StepSizeWarning": "twinlift.errors",
+    "TwinliftWarning": "twinlift.errors",
+    "Event": "twinlift.events",
+    "load_result": "twinlift.io",
+    "ConstantAttitude": "twinlift.reference",
+    "LissajousPosition": "twinlift.reference",
+    "Reference": "twinlift.reference",
+    "RotatingAttitude": "twinlift.reference",
+    "SetpointPosition": "twinlift.reference",
+    "SinesPosition": "twinlift.reference",
+    "Result": "twinlift.result",
+    "PRESETS": "twinlift.scenario",
+    "Scenario": "twinlift.scenario",
+    "load_scenario": "twinlift.scenario",
+    "scenario_from_toml": "twinlift.scenario",
+    "simulate": "twinlift.simulate",
+    "simulate_batch": "twinlift.batch",  # Dask/pandas
+    "run_sweep": "twinlift.sweep",
+    "load_sweep": "twinlift.sweep",
+    "certify": "twinlift.analysis",  # SciPy's optimisers
+    "disturbance_study": "twinlift.analysis",
+}
+#: public submodules reached as attributes (matplotlib)
+_LAZY_MODULES: dict[str, str] = {"plots": "twinlift.viz.plots"}
 
 
 def __getattr__(name: str):
-    # matplotlib is imported only when plotting is asked for
-    if name == "plots":
-        from twinlift.viz import plots
-
-        return plots
-    if name in ("simulate_batch", "run_sweep", "load_sweep"):  # Dask/pandas load on first use
-        from twinlift import batch, sweep
-
-        return getattr(batch, name, None) or getattr(sweep, name)
-    if name in ("certify", "disturbance_study"):  # SciPy's optimisers load on first use
-        from twinlift import analysis
-
-        return getattr(analysis, name)
-    raise AttributeError(f"module 'twinlift' has no attribute {name!r}")
+    if name in _LAZY_MODULES:
+        value = importlib.import_module(_LAZY_MODULES[name])
+    elif name in _LAZY:
+        value = getattr(importlib.import_module(_LAZY[name]), name)
+    else:
+        raise AttributeError(f"module 'twinlift' has no attribute {name!r}")
+    globals()[name] = value  # later look-ups skip __getattr__
+    return value
 
 
-__all__ = [
-    "PRESETS",
-    "ConstantAttitude",
-    "Event",
-    "InitialStateProjectedWarning",
-    "LissajousPosition",
-    "Reference",
-    "Result",
-    "RotatingAttitude",
-    "Scenario",
-    "ScenarioError",
-    "SetpointPosition",
-    "SinesPosition",
-    "__version__",
-    "load_result",
-    "load_scenario",
-    "scenario_from_toml",
-    "simulate",
-]
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY) | set(_LAZY_MODULES))
+
+
+class _Package(types.ModuleType):
+    """The package module: keeps ``twinlift.simulate`` the function.
+
+    Importing the submodule ``twinlift.simulate`` makes the import system set the package
+    attribute of the same name to the submodule; the eager package rebound it to the function
+    afterwards, and so does this hook, whichever of the two is imported first.
+    """
+
+    def __setattr__(self, name: str, value) -> None:
+        if (isinstance(value, types.ModuleType) and name in _LAZY
+                and value.__name__ == f"{__name__}.{name}"):
+            value = getattr(value, name)
+        super().__setattr__(name, value)
+
+
+sys.modules[__name__].__class__ = _Package
+
+__all__ = sorted(["__version__", *_LAZY, *_LAZY_MODULES])

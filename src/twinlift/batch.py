@@ -75,6 +75,7 @@ import numpy as np
 from numba import njit, prange
 
 from twinlift.control.geometric import control_terms, error_norms_into
+from twinlift.engine.compile import project_initial_state
 from twinlift.errors import ScenarioError
 from twinlift.events import (
     EV_CABLE_FORCE_SINGULAR,
@@ -82,6 +83,8 @@ from twinlift.events import (
     EV_NON_FINITE,
     EV_TOO_CLOSE,
     EVENT_KINDS,
+    STATUS_COMPLETED,
+    STATUS_STOPPED,
 )
 from twinlift.guards import all_finite as _all_finite  # the very checks simulate() makes
 from twinlift.integrators import closed_loop_step
@@ -101,13 +104,10 @@ from twinlift.layout import (
     STATE_FIELDS,
     STATE_SIZE,
 )
+from twinlift.metrics import error_magnitude, settling_update
 from twinlift.models.reduced import disturbance_terms, solve_tensions_disturbed
+from twinlift.models.reduced import quadrotor_separation as _quad_distance
 from twinlift.sampling import DISTURBANCE_CHANNELS, counter_key, counter_uniform
-from twinlift.simulate import _quad_distance
-
-STATUS_COMPLETED = 0
-STATUS_STOPPED = 1
-STATUS_NAMES = {STATUS_COMPLETED: "completed", STATUS_STOPPED: "stopped"}
 
 # --- float metrics per scenario: slots of the (N, METRIC_SIZE) output ----------------------
 M_FINAL = 0  # 8 error norms at the last recorded sample
@@ -137,65 +137,6 @@ METRIC_COLUMNS: tuple[str, ...] = (
     "u_peak.u2", "settling_time", "tolerance_time", "fatal_time", "fatal_value",
     "first_tension_negative_time", "status", "converged", "fatal_event", "fatal_index",
     "n_tension_negative", "n_events", "n_samples")
-
-
-# =============================================================================================
-# shared metric definitions (one definition for Result-style series and the streaming kernel)
-# =============================================================================================
-
-
-@njit(cache=True, nogil=True)
-def error_magnitude(err):
-    """``|z|`` of the 8 error norms (8,), summed as NumPy's pairwise sum of 8 terms does.
-
-    ``((z0² + z1²) + (z2² + z3²)) + ((z4² + z5²) + (z6² + z7²))``, so that it equals
-    ``np.linalg.norm(errors, axis=1)`` bit for bit (tested).
-    """
-    return np.sqrt(((err[0] * err[0] + err[1] * err[1]) + (err[2] * err[2] + err[3] * err[3]))
-                   + ((err[4] * err[4] + err[5] * err[5]) + (err[6] * err[6] + err[7] * err[7])))
-
-
-@njit(cache=True, nogil=True)
-def settling_update(z, k, z_max, last_above, fraction):
-    """One streaming step of the settling time: returns the new ``(z_max, last_above)``.
-
-    ``last_above`` is the last sample k with ``z_k > fraction · max_{i≤k} z_i``. This equals
-    the last k with ``z_k > fraction · max_i z_i`` over the whole run: at the sample where the
-    final maximum is first reached the two thresholds coincide and ``z_k`` exceeds its own
-    fraction; after it they are the same; earlier samples are superseded by it.
-    """
-    if z > z_max:
-        z_max = z
-    if z > fraction * z_max:
-        last_above = k
-    return z_max, last_above
-
-
-@njit(cache=True, nogil=True)
-def settling_index(error_array, fraction):
-    """Index of the settling sample of an (n, 8) error series; −1 if none, ``n`` if never."""
-    n = error_array.shape[0]
-    z_max = 0.0
-    last_above = -1
-    for k in range(n):
-        z_max, last_above = settling_update(error_magnitude(error_array[k]), k, z_max,
-                                            last_above, fraction)
-    return last_above + 1
-
-
-def settling_time(error_array: np.ndarray, t: np.ndarray, fraction: float = 0.02) -> float | None:
-    """First time after which ``|z(t)| ≤ fraction · max_t |z(t)|`` holds for good (s).
-
-    ``error_array`` (n, 8) error norms at the times ``t`` (n,); ``z`` is their 8-vector.
-    ``None`` if the run never settles (or is empty). The batch kernel computes the same number
-    with the same functions while streaming (:func:`settling_update`).
-    """
-    error_array = np.ascontiguousarray(error_array, dtype=float)
-    n = error_array.shape[0]
-    if n == 0:
-        return None
-    k = settling_index(error_array, float(fraction))
-    return None if k >= n else float(np.asarray(t)[k])
 
 
 # =============================================================================================
@@ -967,11 +908,21 @@ class BatchProblem:
     x0: np.ndarray  # (24,) the scenario's initial state, as given (unprojected)
     p_nominal: np.ndarray  # (6,)
     gains_nominal: np.ndarray  # (8,)
-    J_r_given: bool  # False: J_r follows m_r L_r²/3 when m_r or L_r vary
+    J_r_given: bool  # False: J_r follows m_r, L_r by J_r_rule when they vary
+    J_r_rule: str = "uniform"  # params.J_r_rule (twinlift.params.rod_inertia_by_rule)
+    #: the controller's nominal parameters ([controller.params] applied; default: the plant's)
+    p_ctrl_nominal: np.ndarray | None = None
+    ctrl_J_r_given: bool = False
+    ctrl_J_r_rule: str = "uniform"
 
     @property
     def duration(self) -> float:
         return self.n_steps * self.dt
+
+    @property
+    def controller_nominal(self) -> np.ndarray:
+        """(6,) the controller's nominal parameters (the plant's unless [controller.params])."""
+        return self.p_nominal if self.p_ctrl_nominal is None else self.p_ctrl_nominal
 
     @classmethod
     def from_scenario(cls, scenario, *, settle_fraction: float = 0.02, tolerance: float = 0.05,
@@ -996,6 +947,7 @@ class BatchProblem:
             raise ScenarioError(f"window = {window!r}: must be a finite number >= 0",
                                 field="window")
         solver = scenario.solver
+        controller = scenario.controller_params
         n_steps = solver.n_steps
         ref_stride = 1 if solver.integrator_code == INT_EULER else 2
         t_ref = np.arange(ref_stride * n_steps + 1) * (solver.dt / ref_stride)
@@ -1022,7 +974,9 @@ class BatchProblem:
             settle_fraction=float(settle_fraction), tolerance=float(tolerance),
             window=float(window), x0=scenario.initial.to_array(),
             p_nominal=scenario.params.to_array(), gains_nominal=scenario.gains.to_array(),
-            J_r_given=scenario.params.J_r is not None)
+            J_r_given=scenario.params.J_r is not None, J_r_rule=scenario.params.J_r_rule,
+            p_ctrl_nominal=controller.to_array(), ctrl_J_r_given=controller.J_r is not None,
+            ctrl_J_r_rule=controller.J_r_rule)
 
 
 @dataclass(frozen=True, eq=False)
@@ -1100,19 +1054,22 @@ def arrays_from_samples(problem: BatchProblem, samples) -> BatchArrays:
     check_samples(samples)
     n = len(samples)
     p_plant = np.tile(problem.p_nominal, (n, 1))
-    p_ctrl = np.tile(problem.p_nominal, (n, 1))
+    p_ctrl = np.tile(problem.controller_nominal, (n, 1))
     for name, index in PARAM_FIELDS.items():
         if f"params.{name}" in samples:
             p_plant[:, index] = samples[f"params.{name}"].to_numpy(float)
         if f"controller.params.{name}" in samples:
             p_ctrl[:, index] = samples[f"controller.params.{name}"].to_numpy(float)
-    if not problem.J_r_given:  # J_r omitted in the scenario: the uniform rod's, m_r L_r²/3
-        from twinlift.layout import P_J_R, P_M_R
+    # J_r omitted (plant or controller): it follows that side's m_r, L_r by its rule
+    from twinlift.layout import P_J_R, P_M_R
+    from twinlift.params import rod_inertia_by_rule
 
-        for p, prefix in ((p_plant, "params."), (p_ctrl, "controller.params.")):
-            if (f"{prefix}J_r" not in samples
-                    and (f"{prefix}m_r" in samples or f"{prefix}L_r" in samples)):
-                p[:, P_J_R] = p[:, P_M_R] * p[:, P_L_R] ** 2 / 3.0
+    for p, prefix, given, rule in (
+            (p_plant, "params.", problem.J_r_given, problem.J_r_rule),
+            (p_ctrl, "controller.params.", problem.ctrl_J_r_given, problem.ctrl_J_r_rule)):
+        if (not given and f"{prefix}J_r" not in samples
+                and (f"{prefix}m_r" in samples or f"{prefix}L_r" in samples)):
+            p[:, P_J_R] = rod_inertia_by_rule(rule, p[:, P_M_R], p[:, P_L_R])
     gains = np.tile(problem.gains_nominal, (n, 1))
     for name, index in GAIN_FIELDS.items():
         if f"gains.{name}" in samples:
@@ -1142,8 +1099,6 @@ def arrays_from_samples(problem: BatchProblem, samples) -> BatchArrays:
 
 def project_states(problem: BatchProblem, x0: np.ndarray) -> np.ndarray:
     """Each row projected exactly as :func:`twinlift.simulate` projects an initial state."""
-    from twinlift.simulate import project_initial_state
-
     x0 = np.asarray(x0, dtype=float)
     out = np.empty_like(x0)
     nominal = problem.x0
@@ -1453,7 +1408,7 @@ def _per_sample(value, width, n_default, name):
 def _direct_arrays(problem, initial_states, params, controller_params, gains) -> BatchArrays:
     given = {"initial_states": (initial_states, STATE_SIZE, problem.x0),
              "params": (params, PARAM_SIZE, problem.p_nominal),
-             "controller_params": (controller_params, PARAM_SIZE, problem.p_nominal),
+             "controller_params": (controller_params, PARAM_SIZE, problem.controller_nominal),
              "gains": (gains, GAIN_SIZE, problem.gains_nominal)}
     sizes = {}
     values = {}
@@ -1492,8 +1447,6 @@ def _direct_arrays(problem, initial_states, params, controller_params, gains) ->
 
 
 def _warn_if_projected(problem: BatchProblem) -> None:
-    from twinlift.simulate import project_initial_state
-
     project_initial_state(problem.x0, warn=True)  # the scenario's own data, once per call
 
 
@@ -1506,9 +1459,9 @@ def sample_scenario(scenario, samples, row: int):
     """The scenario of sample ``row`` (position) of a table, for :func:`twinlift.simulate`.
 
     Returns ``(scenario, notes)``. ``notes`` is empty when ``simulate`` on the returned
-    scenario reproduces the sample exactly; otherwise it says why not: the controller's
-    parameters differ from the plant's (a Scenario has one parameter set: the plant's is
-    written), or the disturbance is a per-sample counter-based realisation.
+    scenario reproduces the sample exactly; otherwise it says why not (the disturbance is a
+    per-sample counter-based realisation). A plant-controller mismatch is written as
+    ``[controller.params]`` (every field, ``J_r`` explicit), so it replays exactly.
     """
     from twinlift.sampling import DISTURBANCE_CHANNELS as channels
 
@@ -1521,15 +1474,7 @@ def sample_scenario(scenario, samples, row: int):
         column = f"params.{name}"
         if column in one:
             changes[column] = float(one[column].iloc[0])
-        ctrl = f"controller.params.{name}"
-        plant = float(one[column].iloc[0]) if column in one else None
-        ctrl_value = float(one[ctrl].iloc[0]) if ctrl in one else None
-        if plant is not None and ctrl_value != plant:
-            used = (ctrl_value if ctrl_value is not None
-                    else float(problem.p_nominal[PARAM_FIELDS[name]]))
-            notes.append(f"the controller used {name} = {used!r} (the plant's {plant!r} is "
-                         f"written): plant-controller mismatch is not expressible in one scenario")
-    # an omitted J_r stays omitted: the scenario resolves it to m_r L_r²/3, as the batch does
+    # an omitted J_r stays omitted: the scenario resolves it by J_r_rule, as the batch does
     for name in GAIN_FIELDS:
         if f"gains.{name}" in one:
             changes[f"gains.{name}"] = float(one[f"gains.{name}"].iloc[0])
@@ -1552,5 +1497,15 @@ def sample_scenario(scenario, samples, row: int):
     data.pop("sweep", None)
     from twinlift.scenario import Scenario
 
-    base = Scenario.from_dict(data)
-    return base.replace(changes), notes
+    replay = Scenario.from_dict(data).replace(changes)
+    # the controller's parameters of this row, exactly: [controller.params] when they differ
+    # from what the replayed scenario gives its controller (a plant-controller mismatch)
+    rows = arrays_from_samples(problem, one[[c for c in one.columns if _known_column(str(c))]])
+    p_plant, p_ctrl = rows.p_plant[0], rows.p_ctrl[0]
+    if (replay.params.to_array() != p_plant).any():  # not expected: the same rule, the same ops
+        replay = replay.replace({f"params.{name}": float(p_plant[index])
+                                 for name, index in PARAM_FIELDS.items()})
+    if (replay.controller_params.to_array() != p_ctrl).any():
+        replay = replay.replace({"controller.params": {
+            name: float(p_ctrl[index]) for name, index in PARAM_FIELDS.items()}})
+    return replay, notes

@@ -12,6 +12,7 @@ import importlib
 import json
 import signal
 import sys
+import threading
 import warnings
 from collections.abc import Sequence
 from pathlib import Path
@@ -46,7 +47,7 @@ def build_parser(requested: str | None = None) -> argparse.ArgumentParser:
     """The argument parser; ``requested`` (the subcommand about to run) limits what is imported."""
     parser = _Parser(prog="twinlift", description="Two quadrotors carrying a rigid rod on cables: "
                      "simulation, control and studies (Goodman & Colombo, corrected).")
-    from twinlift import __version__
+    from twinlift._version import __version__
 
     parser.add_argument("--version", action="version", version=f"twinlift {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -55,6 +56,7 @@ def build_parser(requested: str | None = None) -> argparse.ArgumentParser:
                        "summary.json, run.h5")
     p.add_argument("--out", type=Path, default=Path("out/reproduce"), help="output folder")
     p.add_argument("--quiet", action="store_true", help="print only the table")
+    add_force_option(p)
 
     p = sub.add_parser("run", help="simulate a scenario file (or a preset)")
     p.add_argument("scenario", nargs="?", type=Path, help="scenario TOML file")
@@ -62,6 +64,7 @@ def build_parser(requested: str | None = None) -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, default=None, help="output folder (default out/<name>)")
     p.add_argument("--no-figures", action="store_true", help="skip the figures")
     p.add_argument("--quiet", action="store_true")
+    add_force_option(p)
     _add_overrides(p)
 
     p = sub.add_parser("scenario", help="presets and scenario files")
@@ -73,9 +76,9 @@ def build_parser(requested: str | None = None) -> argparse.ArgumentParser:
     s.add_argument("file", type=Path)
 
     # the study commands import SciPy's optimisers, Dask, pandas or matplotlib: load only the one
-    # asked for (all of them for a bare `twinlift --help`)
+    # asked for (none for `twinlift --help` / `--version`: they list EXTENSION_HELP)
     for module_name, add_parser, command, handler in EXTENSIONS:
-        if requested in (None, command):
+        if requested == command:
             module = importlib.import_module(module_name)
             getattr(module, add_parser)(sub)
             COMMANDS[command] = getattr(module, handler)
@@ -87,6 +90,30 @@ def build_parser(requested: str | None = None) -> argparse.ArgumentParser:
 # ------------------------------------------------------------------------------------------
 # commands
 # ------------------------------------------------------------------------------------------
+
+
+def add_force_option(p: argparse.ArgumentParser) -> None:
+    """``--force``: the only way to overwrite a result folder of an earlier run."""
+    p.add_argument("--force", action="store_true",
+                   help="overwrite the result already in the output folder")
+
+
+def refuse_overwrite(command: str, folder: Path, marker: str, force: bool) -> None:
+    """Raise :class:`ScenarioError` (exit 2) if ``folder/marker`` exists and not ``force``.
+
+    ``marker`` is the file a finished command leaves (``run.h5``, ``disturbance_study.json``);
+    called before any work, so a refused command changes nothing.
+    """
+    if force or not (Path(folder) / marker).exists():
+        return
+    what = "result"
+    try:  # a run folder says how its run ended; any other folder holds "a result"
+        status = json.loads((Path(folder) / "summary.json").read_text())["status"]
+        what = f"{status} run" if marker == "run.h5" else what
+    except (OSError, ValueError, KeyError, TypeError):
+        what = "run" if marker == "run.h5" else what
+    raise ScenarioError(f"{command}: {folder}/ already holds a {what} ({marker}); pass --force "
+                        f"to overwrite or --out another folder", field="--out")
 
 
 def _write_run(result, out: Path, figures: bool) -> dict:
@@ -129,6 +156,11 @@ def _simulate_quietly(scenario, **overrides):
         warnings.simplefilter("always", InitialStateProjectedWarning)
         result = simulate(scenario, **overrides)
     notes = [str(w.message) for w in caught if issubclass(w.category, InitialStateProjectedWarning)]
+    from twinlift.errors import StepSizeWarning
+
+    for w in caught:  # a step beyond the stability estimate is said even with --quiet
+        if issubclass(w.category, StepSizeWarning):
+            print(f"twinlift: warning: {w.message}", file=sys.stderr)
     return result, notes
 
 
@@ -137,6 +169,8 @@ def cmd_reproduce(args) -> int:
 
     summaries = {}
     status = EXIT_OK
+    for preset in ("paper", "paper-physical"):
+        refuse_overwrite("reproduce", args.out / preset, "run.h5", args.force)
     for preset in ("paper", "paper-physical"):
         scenario = Scenario.preset(preset)
         result, notes = _simulate_quietly(scenario, progress=False if args.quiet else None)
@@ -153,22 +187,50 @@ def cmd_reproduce(args) -> int:
     return status
 
 
-def cmd_run(args) -> int:
+def _sigterm_as_ctrl_c(command):
+    """Run ``command(args, received)`` with SIGTERM handled like Ctrl-C (a scheduler's time
+    limit, ``kill``: save like Ctrl-C); ``received["signum"]`` is the signal that interrupted it.
+
+    The previous SIGTERM handler is restored on return: ``main()`` called in-process (tests,
+    scripts) must not leave a handler that turns a later SIGTERM into a KeyboardInterrupt in
+    unrelated code (a simulation there would silently come back "interrupted"). A signal that
+    arrives outside the simulation loop (loading, writing) exits ``128 + signum`` too.
+    """
+
+    def run(args) -> int:
+        received = {"signum": signal.SIGINT}
+
+        def on_sigterm(signum, frame):
+            received["signum"] = signum
+            raise KeyboardInterrupt
+
+        previous = None
+        if hasattr(signal, "SIGTERM") and threading.current_thread() is threading.main_thread():
+            previous = (signal.signal(signal.SIGTERM, on_sigterm),)
+        try:
+            return command(args, received)
+        except KeyboardInterrupt:
+            print("twinlift: interrupted", file=sys.stderr)
+            return 128 + int(received["signum"])
+        finally:
+            if previous is not None:  # None: a handler not set from Python; SIG_DFL is closest
+                signal.signal(signal.SIGTERM,
+                              signal.SIG_DFL if previous[0] is None else previous[0])
+
+    run.__doc__, run.__name__ = command.__doc__, command.__name__
+    return run
+
+
+@_sigterm_as_ctrl_c
+def cmd_run(args, received) -> int:
     from twinlift.scenario import Scenario, load_scenario
-
-    terminated = {"signum": signal.SIGINT}
-
-    def on_sigterm(signum, frame):
-        terminated["signum"] = signum
-        raise KeyboardInterrupt
-
-    if hasattr(signal, "SIGTERM"):  # a scheduler's time limit, `kill`: save like Ctrl-C
-        signal.signal(signal.SIGTERM, on_sigterm)
 
     if (args.scenario is None) == (args.preset is None):
         raise ScenarioError("give either a scenario file or --preset NAME (exactly one)",
                             field="scenario")
     scenario = load_scenario(args.scenario) if args.scenario else Scenario.preset(args.preset)
+    out = args.out or Path("out") / scenario.name
+    refuse_overwrite("run", out, "run.h5", args.force)
     overrides = {k: getattr(args, k) for k in ("integrator", "dt", "duration", "feedforward")
                  if getattr(args, k) is not None}
     result, notes = _simulate_quietly(scenario, progress=False if args.quiet else None,
@@ -176,7 +238,6 @@ def cmd_run(args) -> int:
     if not args.quiet:
         for note in notes:
             print(f"note: {note}")
-    out = args.out or Path("out") / scenario.name
     summary = _write_run(result, out, figures=not args.no_figures)
     print(_final_error_table({scenario.name: summary}))
     for event in result.events:
@@ -185,7 +246,7 @@ def cmd_run(args) -> int:
     if result.status == "interrupted":
         print(f"twinlift: interrupted at t = {result.t[-1] if result.t.size else 0.0:.6g} s "
               f"(partial result saved in {out})", file=sys.stderr)
-        return 128 + int(terminated["signum"])  # 130 after Ctrl-C, 143 after SIGTERM
+        return 128 + int(received["signum"])  # 130 after Ctrl-C, 143 after SIGTERM
     if not result.ok:
         print(f"twinlift: run stopped: {result.failure_message()} "
               f"(partial result saved in {out})", file=sys.stderr)

@@ -5,7 +5,8 @@ line naming the field path (as written in the TOML file), the value and what is 
 
     params.m_Q = -0.755: Input should be greater than 0
     solver.integrator = 'rk45': Input should be 'euler', 'rk4-zoh' or 'rk4' (did you mean 'rk4'?)
-    params.mQ: unknown key (did you mean 'm_Q'?); allowed keys here: J_Q, J_r, L_c, L_r, g, m_Q, m_r
+    params.mQ: unknown key (did you mean 'm_Q'?); allowed keys here: J_Q, J_r, J_r_rule, L_c, L_r,
+    g, m_Q, m_r
     reference.position.kind = 'spline': unknown kind; allowed: 'lissajous', 'sines', 'setpoint'
 
 The CLI prints that line and exits 2. The format is documented in ``docs/reliability.md``.
@@ -16,9 +17,10 @@ from __future__ import annotations
 import difflib
 import re
 import typing
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from pydantic import BaseModel, ValidationError
+if TYPE_CHECKING:  # pydantic loads with the scenario code, not with the CLI's parser
+    from pydantic import BaseModel, ValidationError
 
 
 class ScenarioError(ValueError):
@@ -34,8 +36,20 @@ class ScenarioError(ValueError):
         self.field = field
 
 
-class InitialStateProjectedWarning(UserWarning):
+class TwinliftWarning(UserWarning):
+    """Base of the package's warnings: filter or record them all with this class."""
+
+
+class InitialStateProjectedWarning(TwinliftWarning):
     """Initial unit vectors were normalised or angular velocities projected (E28)."""
+
+
+class StepSizeWarning(TwinliftWarning):
+    """``solver.dt`` exceeds the integrator's stability estimate on the closed loop.
+
+    See :mod:`twinlift.stability`; a run that then stops with a fatal event says so in its
+    event message.
+    """
 
 
 #: the longest value representation put in a message (longer ones are shortened with "...")
@@ -61,6 +75,8 @@ def _format_value(value: Any) -> str:
 
 def _models_in(annotation: Any) -> list[type[BaseModel]]:
     """The pydantic model classes inside an annotation (through Optional, Union, Annotated)."""
+    from pydantic import BaseModel
+
     if isinstance(annotation, type) and issubclass(annotation, BaseModel):
         return [annotation]
     found: list[type[BaseModel]] = []

@@ -9,6 +9,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
+from numba import njit
+
 from twinlift.layout import ERROR_NAMES
 
 EV_TENSION_NEGATIVE = 1  # reduced model: predicted T_j < 0 (taut-cable model invalid); run goes on
@@ -21,8 +24,16 @@ EV_THRUST_SINGULAR = 7  # attitude layer: |u_j| below min_thrust, thrust axis un
 EV_HEADING_SINGULAR = 8  # attitude layer: heading b1d parallel to the thrust axis; fatal
 EV_CABLE_SLACK = 9  # tension-only elastic cable went slack (T = 0); run goes on
 EV_CABLE_TAUT = 10  # it pulls again
+EV_SOLVER_FAILED = 11  # the adaptive integrator (SciPy) gave up; fatal
 
 MAX_EVENTS = 1024
+
+#: run status, one enumeration for every loop (single runs, batches, the adaptive path)
+STATUS_COMPLETED = 0
+STATUS_STOPPED = 1  # a fatal event stopped the run; the samples before it are kept
+STATUS_INTERRUPTED = 2  # Ctrl-C / SIGTERM; the samples computed are kept
+STATUS_NAMES = {STATUS_COMPLETED: "completed", STATUS_STOPPED: "stopped",
+                STATUS_INTERRUPTED: "interrupted"}
 
 #: code -> (kind, fatal)
 EVENT_KINDS: dict[int, tuple[str, bool]] = {
@@ -36,12 +47,11 @@ EVENT_KINDS: dict[int, tuple[str, bool]] = {
     EV_HEADING_SINGULAR: ("heading_singular", True),
     EV_CABLE_SLACK: ("cable_slack", False),
     EV_CABLE_TAUT: ("cable_taut", False),
+    EV_SOLVER_FAILED: ("solver_failed", True),
 }
 
 #: fatal[code], for the kernels (numba reads a global array as a constant)
-import numpy as _np  # noqa: E402
-
-EVENT_IS_FATAL = _np.zeros(max(EVENT_KINDS) + 1, dtype=_np.bool_)
+EVENT_IS_FATAL = np.zeros(max(EVENT_KINDS) + 1, dtype=np.bool_)
 for _code, (_kind, _fatal) in EVENT_KINDS.items():
     EVENT_IS_FATAL[_code] = _fatal
 
@@ -51,10 +61,28 @@ NON_FINITE_QUANTITIES = ("state", "control u_j", "tension T_j", "error norm")
 
 def new_event_arrays():
     """Empty kernel event buffers ``(codes, steps, indices, values)``, each (MAX_EVENTS,)."""
-    import numpy as np
-
     return (np.zeros(MAX_EVENTS, dtype=np.int64), np.zeros(MAX_EVENTS, dtype=np.int64),
             np.zeros(MAX_EVENTS, dtype=np.int64), np.zeros(MAX_EVENTS))
+
+
+@njit(cache=True)
+def push_event(events_code, events_step, events_index, events_value, n_events, code, step,
+               index, value):
+    """Store event ``n_events``; the last slot is kept for a fatal event (never dropped).
+
+    Returns the new event count (events beyond the buffer are counted, not stored).
+    """
+    last = events_code.size - 1
+    slot = n_events
+    if n_events >= last:
+        if not EVENT_IS_FATAL[code]:
+            return n_events + 1  # dropped (counted)
+        slot = last
+    events_code[slot] = code
+    events_step[slot] = step
+    events_index[slot] = index
+    events_value[slot] = value
+    return n_events + 1
 
 
 @dataclass(frozen=True)
@@ -102,6 +130,8 @@ def _message(code: int, time: float, index: int, value: float) -> str:
     if code == EV_HEADING_SINGULAR:
         return (f"heading b1d parallel to the thrust axis of quadrotor {index} {at} "
                 f"(|b3 x b1d| = {value:.3g}): the desired attitude is undefined")
+    if code == EV_SOLVER_FAILED:
+        return f"the adaptive integrator failed {at}"
     return f"event code {code} {at}"
 
 

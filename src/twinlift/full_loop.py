@@ -1,4 +1,5 @@
-"""The closed loop with elastic cables and/or the quadrotor attitude layer (``docs/equations.md`` §2, §5).
+"""The closed loop with elastic cables and/or the quadrotor attitude layer (``docs/equations.md``
+§2, §5).
 
 The paper's own setup (reduced model, thrust forces applied directly) runs in the lean kernel of
 :mod:`twinlift.simulate`. This module runs every other combination in one kernel:
@@ -29,6 +30,8 @@ from twinlift.control.attitude import (
     desired_rates_backward,
 )
 from twinlift.control.geometric import control_terms, error_norms_into
+from twinlift.engine import driver
+from twinlift.engine.compile import initial_full_state
 from twinlift.events import (
     EV_CABLE_FORCE_SINGULAR,
     EV_CABLE_SLACK,
@@ -40,9 +43,13 @@ from twinlift.events import (
     EV_TENSION_RESTORED,
     EV_THRUST_SINGULAR,
     EV_TOO_CLOSE,
+    STATUS_COMPLETED,
+    STATUS_STOPPED,
+    push_event,
 )
 from twinlift.geometry import (
     axpy,
+    column,
     cross,
     norm,
     retract_sphere_pair,
@@ -98,13 +105,12 @@ from twinlift.layout import (
     X_R,
 )
 from twinlift.models.elastic import cable_quantities, elastic_rhs
-from twinlift.models.quadrotor import angular_acceleration, column
+from twinlift.models.quadrotor import angular_acceleration
 from twinlift.models.reduced import (
     disturbance_terms,
     reduced_rhs_given_tensions,
     solve_tensions_disturbed,
 )
-from twinlift.simulate import STATUS_COMPLETED, STATUS_STOPPED, _push_event
 
 # carry slots handed from one chunk to the next
 FC_SLACK_1 = 0
@@ -317,13 +323,13 @@ def run_full_loop(k_start, k_stop, n_steps, X, carry, history, model, attitude_o
         n_2 = terms.C2.n
         if not (n_1 >= min_cable_force and n_2 >= min_cable_force):
             j, n_j = (1, n_1) if not n_1 >= min_cable_force else (2, n_2)
-            n_events = _push_event(events_code, events_step, events_index, events_value,
-                                   n_events, EV_CABLE_FORCE_SINGULAR, kk, j, n_j)
+            n_events = push_event(events_code, events_step, events_index, events_value,
+                                  n_events, EV_CABLE_FORCE_SINGULAR, kk, j, n_j)
             status = STATUS_STOPPED
             break
         if problem != 0:
-            n_events = _push_event(events_code, events_step, events_index, events_value,
-                                   n_events, problem, kk, index, value)
+            n_events = push_event(events_code, events_step, events_index, events_value,
+                                  n_events, problem, kk, index, value)
             status = STATUS_STOPPED
             break
         T_1, T_2 = plant_rhs(model, attitude_on, X, forces, moments, p_plant, k, c, tension_only,
@@ -333,8 +339,8 @@ def run_full_loop(k_start, k_stop, n_steps, X, carry, history, model, attitude_o
         if bad == FINITE and not all_finite(moments):
             bad = NON_FINITE_CONTROL
         if bad != FINITE:
-            n_events = _push_event(events_code, events_step, events_index, events_value,
-                                   n_events, EV_NON_FINITE, kk, bad, np.nan)
+            n_events = push_event(events_code, events_step, events_index, events_value,
+                                  n_events, EV_NON_FINITE, kk, bad, np.nan)
             status = STATUS_STOPPED
             break
 
@@ -370,23 +376,23 @@ def run_full_loop(k_start, k_stop, n_steps, X, carry, history, model, attitude_o
         off_code = EV_CABLE_TAUT if tension_only else EV_TENSION_RESTORED
         if is_slack_1 != slack_1:
             slack_1 = is_slack_1
-            n_events = _push_event(events_code, events_step, events_index, events_value,
-                                   n_events, on_code if slack_1 else off_code, kk, 1, T_1)
+            n_events = push_event(events_code, events_step, events_index, events_value,
+                                  n_events, on_code if slack_1 else off_code, kk, 1, T_1)
         if is_slack_2 != slack_2:
             slack_2 = is_slack_2
-            n_events = _push_event(events_code, events_step, events_index, events_value,
-                                   n_events, on_code if slack_2 else off_code, kk, 2, T_2)
+            n_events = push_event(events_code, events_step, events_index, events_value,
+                                  n_events, on_code if slack_2 else off_code, kk, 2, T_2)
         worst = worst_error(err)
         if err[worst] > divergence_limit:
-            n_events = _push_event(events_code, events_step, events_index, events_value,
-                                   n_events, EV_DIVERGED, kk, worst, err[worst])
+            n_events = push_event(events_code, events_step, events_index, events_value,
+                                  n_events, EV_DIVERGED, kk, worst, err[worst])
             status = STATUS_STOPPED
             break
         if min_separation > 0.0:
             separation = _separation(model, X, xm, p_plant)
             if separation < min_separation:
-                n_events = _push_event(events_code, events_step, events_index, events_value,
-                                       n_events, EV_TOO_CLOSE, kk, 0, separation)
+                n_events = push_event(events_code, events_step, events_index, events_value,
+                                      n_events, EV_TOO_CLOSE, kk, 0, separation)
                 status = STATUS_STOPPED
                 break
         if attitude_on:
@@ -417,8 +423,8 @@ def run_full_loop(k_start, k_stop, n_steps, X, carry, history, model, attitude_o
                                             + 2.0 * slopes[2, n] + slopes[3, n])
         retract_full(model, attitude_on, X_next)
         if not all_finite(X_next):
-            n_events = _push_event(events_code, events_step, events_index, events_value,
-                                   n_events, EV_NON_FINITE, kk + 1, 0, np.nan)
+            n_events = push_event(events_code, events_step, events_index, events_value,
+                                  n_events, EV_NON_FINITE, kk + 1, 0, np.nan)
             status = STATUS_STOPPED
             break
         X[:] = X_next
@@ -440,50 +446,11 @@ def _separation(model, X, xm, p_plant):
                     scale(L_c, sub(vec(xm, Q_2), vec(xm, Q_1)))))
 
 
-def initial_full_state(sc, prep) -> np.ndarray:
-    """The (48,) initial state of the full loop from the projected reduced initial state.
-
-    Elastic cables start at their static stretch ``l_j = L_c + T_j/k`` — ``T_j`` the reduced
-    model's tension under the initial command, i.e. on the slow manifold of §2.2 — or
-    unstretched (``l_j = L_c``), with ``l̇_j = 0``. Quadrotors start aligned with their first
-    desired attitude ``R_jd(0)``, at rest (``Ω_j = 0``).
-    """
-    from twinlift.models.elastic import elastic_state_from_reduced
-    from twinlift.models.reduced import solve_tensions
-
-    x0 = prep.x0
-    terms = control_terms(x0, prep.xd[0], prep.qd[0], prep.params, prep.gains,
-                          sc.controller.feedforward_code)
-    X = np.zeros(FULL_SIZE)
-    if sc.model == "elastic":
-        k, _ = sc.cable.stiffness_and_damping(sc.params.m_Q)
-        L_c = sc.params.L_c
-        if sc.cable.start == "static":
-            T = solve_tensions(x0, terms.C1.u, terms.C2.u, prep.params)
-            if sc.cable.tension_only:  # a unilateral cable cannot start compressed
-                T = (max(T[0], 0.0), max(T[1], 0.0))
-            lengths = (L_c + T[0] / k, L_c + T[1] / k)
-        else:
-            lengths = (L_c, L_c)
-        X[:STATE_SIZE] = elastic_state_from_reduced(x0, lengths, (0.0, 0.0), prep.params)
-    else:
-        X[:STATE_SIZE] = x0
-    if sc.attitude.enabled:
-        b1d = np.array(sc.attitude.b1d) / np.linalg.norm(sc.attitude.b1d)
-        for j, u in ((1, terms.C1.u), (2, terms.C2.u)):
-            R = np.empty((3, 3))
-            desired_attitude(u, (b1d[0], b1d[1], b1d[2]), R)
-            start = F_R_1 + 12 * (j - 1)
-            X[start:start + 9] = R.ravel()
-    return X
-
-
 def simulate_full(sc, prep, progress):
     """Run :func:`run_full_loop` for a scenario (called by :func:`twinlift.simulate`)."""
-    from twinlift.events import decode_events, new_event_arrays
+    from twinlift.events import STATUS_NAMES, decode_events, new_event_arrays
     from twinlift.layout import MODELS
     from twinlift.result import Result
-    from twinlift.simulate import STATUS_NAMES, _run_in_chunks
 
     solver = sc.solver
     n = prep.n_steps + 1
@@ -507,14 +474,14 @@ def simulate_full(sc, prep, progress):
     def run_chunk(k_start, k_stop):
         return run_full_loop(
             k_start, k_stop, prep.n_steps, X, carry, history, model, attitude_on, solver.dt,
-            prep.xd, prep.qd, prep.dist, prep.ref_stride, prep.params, prep.params, prep.gains,
+            prep.xd, prep.qd, prep.dist, prep.ref_stride, prep.p_ctrl, prep.params, prep.gains,
             sc.controller.feedforward_code, solver.integrator_code, att, J_Q, k, c,
             sc.cable.tension_only, sc.controller.min_cable_force, solver.divergence_limit,
             solver.min_separation, out["states"], out["plant_states"], out["inputs"],
             out["applied"], out["tensions"], out["errors"], out["cables"], out["attitudes"],
             out["body_rates"], out["attitude_errors"], *events)
 
-    n_samples, status_code = _run_in_chunks(run_chunk, n, progress, sc.name)
+    n_samples, status_code = driver.run_in_chunks(run_chunk, n, progress, sc.name)
     n_events = int(carry[FC_N_EVENTS])
     elastic = sc.model == "elastic"
     return Result(

@@ -213,3 +213,40 @@ def orthonormality_error(r):
     eye = np.eye(3)
     rtr = np.swapaxes(r, -1, -2) @ r
     return np.linalg.norm(rtr - eye, axis=(-2, -1)), np.linalg.det(r) - 1.0
+
+
+# --- 3×3 arrays with 3-tuples (the attitude layer and SO(3) dynamics) -----------------------
+
+
+@njit(cache=True)
+def column(A, k):
+    """Column ``k`` of the (3, 3) array ``A`` as a 3-tuple."""
+    return (A[0, k], A[1, k], A[2, k])
+
+
+@njit(cache=True)
+def mat_vec(A, v):
+    """``A v`` for a (3, 3) array and a 3-tuple."""
+    return (A[0, 0] * v[0] + A[0, 1] * v[1] + A[0, 2] * v[2],
+            A[1, 0] * v[0] + A[1, 1] * v[1] + A[1, 2] * v[2],
+            A[2, 0] * v[0] + A[2, 1] * v[1] + A[2, 2] * v[2])
+
+
+@njit(cache=True)
+def mat_t_vec(A, v):
+    """``Aᵀ v`` for a (3, 3) array and a 3-tuple."""
+    return (A[0, 0] * v[0] + A[1, 0] * v[1] + A[2, 0] * v[2],
+            A[0, 1] * v[0] + A[1, 1] * v[1] + A[2, 1] * v[2],
+            A[0, 2] * v[0] + A[1, 2] * v[1] + A[2, 2] * v[2])
+
+
+@njit(cache=True)
+def solve3(A, b):
+    """``A⁻¹ b`` for an invertible (3, 3) array, by Cramer's rule on its columns."""
+    c0 = column(A, 0)
+    c1 = column(A, 1)
+    c2 = column(A, 2)
+    c1xc2 = cross(c1, c2)
+    inv_det = 1.0 / dot(c0, c1xc2)
+    return (dot(b, c1xc2) * inv_det, dot(b, cross(c2, c0)) * inv_det,
+            dot(b, cross(c0, c1)) * inv_det)

@@ -65,7 +65,7 @@ def save_result(result, path: str | Path) -> Path:
     """Write ``result`` to ``path`` (overwritten). Returns the path."""
     import numba
 
-    from twinlift import __version__
+    from twinlift._version import __version__
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -8,7 +8,7 @@ per-cable values) gains of §4. Both convert to the flat arrays the kernels take
 from __future__ import annotations
 
 import math
-from typing import Annotated
+from typing import Annotated, Literal
 
 import numpy as np
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field
@@ -100,19 +100,47 @@ def _spd_matrix(m: tuple[Vec3, Vec3, Vec3]) -> tuple[Vec3, Vec3, Vec3]:
 PAPER_J_Q = ((0.082, 0.0, 0.0), (0.0, 0.0845, 0.0), (0.0, 0.0, 0.1377))
 
 
+#: rule name -> how ``J_r`` (kg m², about the rod's centre) follows ``m_r`` and ``L_r``
+ROD_INERTIA_RULES = {
+    "uniform": "uniform thin rod m_r L_r^2/3",
+    "paper": "paper coefficient (2/3) m_r L_r^2",
+}
+
+
+def rod_inertia_by_rule(rule: str, m_r, L_r):
+    """``J_r`` (kg m²) of a rule from ``m_r`` (kg) and the HALF length ``L_r`` (m).
+
+    Floats or arrays of one shape (a sweep's per-sample rows). The operations and their order
+    are those the presets have always used (``m_r * L_r**2 / 3.0`` and
+    ``(2.0 / 3.0) * m_r * L_r**2``), so the preset values are the same floats, bit for bit.
+    """
+    if rule == "uniform":
+        return m_r * L_r**2 / 3.0
+    if rule == "paper":
+        return (2.0 / 3.0) * m_r * L_r**2
+    raise ValueError(f"unknown rod-inertia rule {rule!r}; allowed: "
+                     f"{', '.join(repr(r) for r in ROD_INERTIA_RULES)}")
+
+
 class PhysicalParams(Frozen):
     """Physical parameters (SI units), ``docs/equations.md`` §1.
 
-    ``J_r`` is the rod's transverse moment of inertia about its **centre**; omitted, it is that
-    of a uniform thin rod, ``m_r L_r²/3``. The paper's equations correspond to
-    ``J_r = (2/3) m_r L_r²`` (errata E1–E3).
+    ``J_r`` is the rod's transverse moment of inertia about its **centre**. Given, it is used as
+    is; omitted, it follows ``m_r`` and ``L_r`` by ``J_r_rule``: ``"uniform"`` (the default), the
+    uniform thin rod's ``m_r L_r²/3``, or ``"paper"``, the coefficient the paper's equations
+    use, ``(2/3) m_r L_r²`` (errata E1–E3). So a copy with another ``m_r`` (or a sweep of it)
+    keeps a consistent inertia unless ``J_r`` is pinned explicitly.
     """
 
     m_Q: PositiveReal = Field(description="mass of each quadrotor, kg")
     m_r: PositiveReal = Field(description="rod mass, kg")
     L_r: PositiveReal = Field(description="HALF length of the rod, m")
     L_c: PositiveReal = Field(description="cable rest length, m")
-    J_r: PositiveReal | None = Field(None, description="rod inertia about its centre, kg m^2")
+    J_r_rule: Literal["uniform", "paper"] = Field(
+        "uniform", description="J_r when not given: uniform = m_r L_r^2/3, paper = (2/3) m_r "
+                               "L_r^2 (errata E1-E3)")
+    J_r: PositiveReal | None = Field(
+        None, description="rod inertia about its centre, kg m^2 (given: overrides J_r_rule)")
     J_Q: Annotated[tuple[Vec3, Vec3, Vec3], AfterValidator(_spd_matrix)] = Field(
         PAPER_J_Q, description="quadrotor inertia (body frame), kg m^2, symmetric positive definite"
                                " (a rigid body: J1 + J2 >= J3)")
@@ -121,8 +149,15 @@ class PhysicalParams(Frozen):
 
     @property
     def rod_inertia(self) -> float:
-        """``J_r`` (kg m²), resolved to ``m_r L_r²/3`` when not given."""
-        return self.J_r if self.J_r is not None else self.m_r * self.L_r**2 / 3.0
+        """``J_r`` (kg m²): the given value, else ``J_r_rule`` applied to ``m_r, L_r``."""
+        if self.J_r is not None:
+            return self.J_r
+        return rod_inertia_by_rule(self.J_r_rule, self.m_r, self.L_r)
+
+    @property
+    def rod_inertia_origin(self) -> str:
+        """Where :attr:`rod_inertia` comes from: ``"given"`` or the rule's formula in words."""
+        return "given" if self.J_r is not None else ROD_INERTIA_RULES[self.J_r_rule]
 
     @property
     def j_r(self) -> float:
@@ -137,6 +172,31 @@ class PhysicalParams(Frozen):
         for name, index in PARAM_FIELDS.items():
             out[index] = values[name]
         return out
+
+
+class ControllerParams(Frozen):
+    """The parameters the controller believes, where they differ from the plant's ``[params]``.
+
+    Every field is optional: a field not given is the plant's. So ``[controller.params]`` with
+    ``m_r = 0.6`` is a controller designed for a 0.6 kg rod flying the plant's rod (a
+    plant-controller mismatch). ``J_r`` follows the merged ``m_r``, ``L_r`` and ``J_r_rule``
+    unless it is given (here or, pinned, in the plant's ``[params]``). The attitude layer uses
+    the plant's ``J_Q``.
+    """
+
+    m_Q: PositiveReal | None = Field(None, description="mass of each quadrotor, kg")
+    m_r: PositiveReal | None = Field(None, description="rod mass, kg")
+    L_r: PositiveReal | None = Field(None, description="HALF length of the rod, m")
+    L_c: PositiveReal | None = Field(None, description="cable rest length, m")
+    J_r_rule: Literal["uniform", "paper"] | None = Field(
+        None, description="J_r when not given: uniform = m_r L_r^2/3, paper = (2/3) m_r L_r^2")
+    J_r: PositiveReal | None = Field(None, description="rod inertia about its centre, kg m^2")
+    g: NonNegativeReal | None = Field(None, description="gravitational acceleration, m/s^2")
+
+    def resolve(self, plant: PhysicalParams) -> PhysicalParams:
+        """The controller's full parameter set: the plant's, with the given fields replaced."""
+        given = self.model_dump(exclude_none=True)
+        return PhysicalParams.model_validate({**plant.model_dump(), **given})
 
 
 #: why every gain must be positive (appended to the error message of a gain <= 0)

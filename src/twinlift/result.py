@@ -100,7 +100,8 @@ class Result:
 
     @property
     def errors(self) -> dict[str, np.ndarray]:
-        """``{"e_x": (n,), ..., "e_w2": (n,)}``: norms of the error vectors of ``docs/equations.md`` §4."""
+        """``{"e_x": (n,), ..., "e_w2": (n,)}``: norms of the error vectors (``docs/equations.md``
+        §4)."""
         return {name: self.error_array[:, i] for i, name in enumerate(ERROR_NAMES)}
 
     @property
@@ -142,7 +143,7 @@ class Result:
 
         ``z`` is the 8-vector of error norms. ``None`` if the run never settles.
         """
-        from twinlift.batch import settling_time  # one definition, shared with the batch kernel
+        from twinlift.metrics import settling_time  # one definition, shared with the batch kernel
 
         return settling_time(self.error_array, self.t, fraction)
 

@@ -231,6 +231,45 @@ class SweepSpec(Frozen):
         return out
 
 
+#: the refusal of a sweep whose samples would all be the same scenario
+NOTHING_VARIES = ("nothing varies between samples; add {what} (see docs/sweeps.md) or pass "
+                  "--replicates (replicates=True in Python) to run N identical copies")
+
+
+def varies(spec: SweepSpec, scenario=None) -> bool:
+    """Whether two samples of ``spec`` can differ: a random input, or per-sample disturbance
+    seeds on a scenario with a random disturbance channel."""
+    if spec.random_inputs():
+        return True
+    return (scenario is not None and spec.disturbance.seeds == "per-sample"
+            and any(getattr(scenario.disturbance, c).kind == "random"
+                    for c in DISTURBANCE_CHANNELS))
+
+
+def sweep_spec_of(scenario, spec: SweepSpec | None = None,
+                  replicates: bool = False) -> SweepSpec:
+    """The spec a sweep draws: ``spec``, else the scenario's ``[sweep]`` table.
+
+    Without a table, or with one that varies nothing, every sample would be the same scenario
+    and the sweep would report N identical results as if they were a study: that raises
+    :class:`ScenarioError` unless ``replicates`` (then a spec without a table is the default
+    :class:`SweepSpec`).
+    """
+    if spec is None:
+        spec = getattr(scenario, "sweep", None)
+        if spec is None:
+            if not replicates:
+                raise ScenarioError("sweep: the scenario has no [sweep] table: "
+                                    + NOTHING_VARIES.format(what="one"),
+                                    field="sweep")
+            return SweepSpec()
+    if not replicates and not varies(spec, scenario):
+        raise ScenarioError("sweep: the [sweep] table perturbs no parameter, gain, initial state "
+                            "or random disturbance: "
+                            + NOTHING_VARIES.format(what="a perturbation"), field="sweep")
+    return spec
+
+
 # ------------------------------------------------------------------------------------------------
 # counter-based random numbers (one definition, used here and inside the batch kernel)
 # ------------------------------------------------------------------------------------------------

@@ -9,9 +9,13 @@ Presets
 ``paper``
     ``docs/equations.md`` §8 as printed: the paper's parameters, gains, Lissajous reference, initial
     data, explicit Euler with h = 0.002 s for T = 20 s, and the rod coefficient the paper's
-    equations use, ``J_r = (2/3) m_r L_r²`` (errata E1–E3).
+    equations use, ``J_r = (2/3) m_r L_r²`` (errata E1–E3): ``params.J_r_rule = "paper"``.
 ``paper-physical``
-    The same with the inertia of a uniform thin rod about its centre, ``J_r = m_r L_r²/3``.
+    The same with the inertia of a uniform thin rod about its centre, ``J_r = m_r L_r²/3``
+    (``J_r_rule = "uniform"``).
+
+No preset gives ``J_r`` explicitly: it follows ``m_r`` and ``L_r`` by the rule, so a copy with
+another rod mass or length (or a sweep of them) keeps a consistent inertia.
 """
 
 from __future__ import annotations
@@ -29,6 +33,7 @@ from twinlift.disturbances import Disturbance
 from twinlift.errors import ScenarioError, malformed_toml, scenario_error_from
 from twinlift.layout import FEEDFORWARD_MODES, INTEGRATORS, STATE_FIELDS, STATE_SIZE
 from twinlift.params import (
+    ControllerParams,
     Direction,
     Frozen,
     Gains,
@@ -74,6 +79,8 @@ class ControllerOptions(Frozen):
         "exact", description="exact ω̃_j and ω̃_j'; drop ω̃_j'; or drop both")
     min_cable_force: PositiveReal = Field(
         1e-6, description="N; |μ̃_j| below this makes q̃_j undefined: the run stops with an event")
+    params: ControllerParams | None = Field(
+        None, description="the parameters the controller believes (default: the plant's)")
 
     @property
     def feedforward_code(self) -> int:
@@ -262,13 +269,35 @@ class Scenario(Frozen):
         return Scenario.from_dict(data)
 
     # ---------------------------------------------------------------- serialisation
+    @property
+    def controller_params(self) -> PhysicalParams:
+        """The parameters the controller uses: ``[params]`` with ``[controller.params]`` applied."""
+        given = self.controller.params
+        return self.params if given is None else given.resolve(self.params)
+
+    @property
+    def mismatched(self) -> bool:
+        """Whether the controller's parameters differ from the plant's (kernel values)."""
+        return bool((self.controller_params.to_array() != self.params.to_array()).any())
+
     def to_dict(self) -> dict[str, Any]:
         """Plain nested dict (lists, floats, strings); ``None`` fields are omitted."""
         return self.model_dump(mode="json", exclude_none=True)
 
     def to_toml(self) -> str:
-        """TOML text; :func:`scenario_from_toml` of it gives back an equal scenario."""
-        return dumps_model(self)
+        """TOML text; :func:`scenario_from_toml` of it gives back an equal scenario.
+
+        When ``params.J_r`` is not given, the value its rule derives is shown as a comment under
+        ``J_r_rule`` (a comment: the file keeps following ``m_r`` and ``L_r``).
+        """
+        text = dumps_model(self)
+        if self.params.J_r is not None:
+            return text
+        lines = text.split("\n")
+        at = next(i for i, line in enumerate(lines) if line.startswith("J_r_rule = "))
+        lines.insert(at + 1, f"# J_r = {self.params.rod_inertia:.6g} kg m^2 (derived: "
+                             f"{self.params.rod_inertia_origin}; set J_r to pin it)")
+        return "\n".join(lines)
 
     def save(self, path: str | Path) -> Path:
         path = Path(path)
@@ -315,13 +344,13 @@ PAPER_L_R = 1.0
 PAPER_L_C = 1.0
 
 
-def _paper(J_r: float, name: str, description: str) -> Scenario:
-    """``docs/equations.md`` §8 with a given rod inertia about the centre."""
+def _paper(J_r_rule: str, name: str, description: str) -> Scenario:
+    """``docs/equations.md`` §8 with a rod-inertia rule (``J_r`` follows ``m_r``, ``L_r``)."""
     return Scenario(
         name=name,
         description=description,
-        params=PhysicalParams(m_Q=PAPER_M_Q, m_r=PAPER_M_R, L_r=PAPER_L_R, L_c=PAPER_L_C, J_r=J_r,
-                              g=9.81),
+        params=PhysicalParams(m_Q=PAPER_M_Q, m_r=PAPER_M_R, L_r=PAPER_L_R, L_c=PAPER_L_C,
+                              J_r_rule=J_r_rule, g=9.81),
         gains=Gains(k_x=9.0, k_v=6.0, k_qr=2.0, k_wr=2.0 * math.sqrt(2.0), k_q1=36.0, k_q2=36.0,
                     k_w1=12.0, k_w2=12.0),
         reference=Reference(
@@ -340,20 +369,20 @@ def _paper(J_r: float, name: str, description: str) -> Scenario:
 
 
 def paper() -> Scenario:
-    return _paper((2.0 / 3.0) * PAPER_M_R * PAPER_L_R**2, "paper",
+    return _paper("paper", "paper",
                   "Goodman & Colombo, Simulation Results, as printed: J_r = (2/3) m_r L_r^2 "
                   "(the coefficient the paper's equations use), Euler, h = 0.002 s, T = 20 s.")
 
 
 def paper_physical() -> Scenario:
-    return _paper(PAPER_M_R * PAPER_L_R**2 / 3.0, "paper-physical",
+    return _paper("uniform", "paper-physical",
                   "The paper's simulation with the uniform-rod inertia about the centre, "
                   "J_r = m_r L_r^2 / 3 (errata E1-E3).")
 
 
 def paper_full() -> Scenario:
-    """The whole system: elastic cables and the attitude layer (``docs/equations.md`` §8 choices)."""
-    base = _paper(PAPER_M_R * PAPER_L_R**2 / 3.0, "paper-full",
+    """The whole system: elastic cables and the attitude layer (``docs/equations.md`` §8)."""
+    base = _paper("uniform", "paper-full",
                   "The paper's trajectory and initial data on the full system: elastic cables "
                   "(kbar = 4, cbar = 2 sqrt(kbar m_Q), eps = 0.03, static initial stretch) and the "
                   "attitude layer (k_R = 8.81, k_Omega = 2.54, eps_R = 0.5, b1d = e1), RK4 with "

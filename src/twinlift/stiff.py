@@ -19,6 +19,8 @@ from numba import njit
 from scipy.integrate import solve_ivp
 
 from twinlift.control.geometric import error_norms_into
+from twinlift.engine import driver
+from twinlift.engine.compile import initial_full_state
 from twinlift.errors import ScenarioError
 from twinlift.events import (
     EV_CABLE_FORCE_SINGULAR,
@@ -26,25 +28,24 @@ from twinlift.events import (
     EV_CABLE_TAUT,
     EV_DIVERGED,
     EV_NON_FINITE,
+    EV_SOLVER_FAILED,
     EV_TENSION_NEGATIVE,
     EV_TENSION_RESTORED,
     EV_TOO_CLOSE,
-    Event,
-    decode_events,
-    new_event_arrays,
-)
-from twinlift.full_loop import _separation, control, initial_full_state, plant_rhs, retract_full
-from twinlift.geometry import vec
-from twinlift.guards import FINITE, non_finite_quantity, worst_error
-from twinlift.layout import ERROR_SIZE, FULL_SIZE, MODELS, STATE_SIZE
-from twinlift.simulate import (
-    CHUNK,
+    EVENT_KINDS,
     STATUS_COMPLETED,
     STATUS_INTERRUPTED,
     STATUS_NAMES,
     STATUS_STOPPED,
-    _push_event,
+    Event,
+    decode_events,
+    new_event_arrays,
+    push_event,
 )
+from twinlift.full_loop import _separation, control, plant_rhs, retract_full
+from twinlift.geometry import vec
+from twinlift.guards import FINITE, non_finite_quantity, worst_error
+from twinlift.layout import ERROR_SIZE, FULL_SIZE, MODELS, STATE_SIZE
 
 _NO_ATTITUDE = np.zeros(8)
 _NO_J_Q = np.eye(3)
@@ -93,16 +94,16 @@ def record_samples(model, Xs, xd, qd, dist, p_ctrl, p_plant, gains, ff_mode, k, 
                                  _NO_ATTITUDE, _NO_J_Q, rates, xm, cables, R_d, forces, moments)
         if not (terms.C1.n >= min_cable_force and terms.C2.n >= min_cable_force):
             j, n_j = (1, terms.C1.n) if not terms.C1.n >= min_cable_force else (2, terms.C2.n)
-            n_events = _push_event(events_code, events_step, events_index, events_value,
-                                   n_events, EV_CABLE_FORCE_SINGULAR, i, j, n_j)
+            n_events = push_event(events_code, events_step, events_index, events_value,
+                                  n_events, EV_CABLE_FORCE_SINGULAR, i, j, n_j)
             return i, n_events, STATUS_STOPPED
         T_1, T_2 = plant_rhs(model, False, X, forces, moments, p_plant, k, c, tension_only,
                              dist[i], _NO_J_Q, dX)
         error_norms_into(terms, err)
         bad = non_finite_quantity(vec(forces[0], 0), vec(forces[1], 0), T_1, T_2, err)
         if bad != FINITE:
-            n_events = _push_event(events_code, events_step, events_index, events_value,
-                                   n_events, EV_NON_FINITE, i, bad, np.nan)
+            n_events = push_event(events_code, events_step, events_index, events_value,
+                                  n_events, EV_NON_FINITE, i, bad, np.nan)
             return i, n_events, STATUS_STOPPED
         states[i] = xm
         for n in range(STATE_SIZE):
@@ -124,18 +125,18 @@ def record_samples(model, Xs, xd, qd, dist, p_ctrl, p_plant, gains, ff_mode, k, 
                     code = EV_CABLE_SLACK if now else EV_CABLE_TAUT
                 else:
                     code = EV_TENSION_NEGATIVE if now else EV_TENSION_RESTORED
-                n_events = _push_event(events_code, events_step, events_index, events_value,
-                                       n_events, code, i, j + 1, T)
+                n_events = push_event(events_code, events_step, events_index, events_value,
+                                      n_events, code, i, j + 1, T)
         worst = worst_error(err)
         if err[worst] > divergence_limit:
-            n_events = _push_event(events_code, events_step, events_index, events_value,
-                                   n_events, EV_DIVERGED, i, worst, err[worst])
+            n_events = push_event(events_code, events_step, events_index, events_value,
+                                  n_events, EV_DIVERGED, i, worst, err[worst])
             return i + 1, n_events, STATUS_STOPPED
         if min_separation > 0.0:
             separation = _separation(model, X, xm, p_plant)
             if separation < min_separation:
-                n_events = _push_event(events_code, events_step, events_index, events_value,
-                                       n_events, EV_TOO_CLOSE, i, 0, separation)
+                n_events = push_event(events_code, events_step, events_index, events_value,
+                                      n_events, EV_TOO_CLOSE, i, 0, separation)
                 return i + 1, n_events, STATUS_STOPPED
     return Xs.shape[0], n_events, STATUS_COMPLETED
 
@@ -171,7 +172,7 @@ def simulate_stiff(sc, prep, progress=None):
         xd_row = position.evaluate(np.array([t]), 4)[0]
         qd_row = attitude.evaluate(np.array([t]), 4)[0]
         dist_row = sc.disturbance.sample(np.array([t]))[0] if disturbed else np.zeros((4, 3))
-        closed_loop_derivative(model, X_full, xd_row, qd_row, dist_row, prep.params,
+        closed_loop_derivative(model, X_full, xd_row, qd_row, dist_row, prep.p_ctrl,
                                prep.params, prep.gains, ff, k, c, tension_only, dX)
         return dX[plant].copy()
 
@@ -184,7 +185,7 @@ def simulate_stiff(sc, prep, progress=None):
     start = 0
     try:
         while start < prep.t.size - 1:
-            stop = min(prep.t.size - 1, start + CHUNK)
+            stop = min(prep.t.size - 1, start + driver.CHUNK)
             t_eval = prep.t[start:stop + 1]
             sol = solve_ivp(fun, (t_eval[0], t_eval[-1]), y0, method=method, t_eval=t_eval,
                             rtol=solver.rtol, atol=solver.atol)
@@ -216,7 +217,7 @@ def simulate_stiff(sc, prep, progress=None):
     cables = np.empty((n, 2, 2))
     events = new_event_arrays()
     n_valid, n_events, record_status = record_samples(
-        model, Xs, xd, qd, dist, prep.params, prep.params, prep.gains, ff, k, c, tension_only,
+        model, Xs, xd, qd, dist, prep.p_ctrl, prep.params, prep.gains, ff, k, c, tension_only,
         sc.controller.min_cable_force, solver.divergence_limit, solver.min_separation, states,
         plant_states, inputs, tensions, errors, cables, *events)
     decoded = decode_events(*events, n_events, solver.dt)
@@ -224,9 +225,10 @@ def simulate_stiff(sc, prep, progress=None):
         status_code = STATUS_STOPPED
     elif failure is not None:
         step, message = failure
-        decoded = (*decoded, Event("solver_failed", step * solver.dt, step, 0, float("nan"),
-                                   True, f"{solver.integrator} failed at t = "
-                                         f"{step * solver.dt:.6g} s: {message}"))
+        kind, fatal = EVENT_KINDS[EV_SOLVER_FAILED]
+        decoded = (*decoded, Event(kind, step * solver.dt, step, 0, float("nan"), fatal,
+                                   f"{solver.integrator} failed at t = "
+                                   f"{step * solver.dt:.6g} s: {message}"))
     elastic = sc.model == "elastic"
     return Result(
         scenario=sc, t=prep.t[:n_valid], state=states[:n_valid], inputs=inputs[:n_valid],

@@ -195,10 +195,16 @@ def _chunk_path(out: Path, c: int) -> Path:
     return out / "chunks" / f"chunk-{c:06d}.npz"
 
 
+def _chunk_tmp_path(out: Path, c: int) -> Path:
+    """Where chunk ``c`` is written before its rename: never matches ``chunk-*.npz``."""
+    return out / "chunks" / f".chunk-{c:06d}.npz.tmp"
+
+
 def _save_chunk(out: Path, c: int, start: int, stop: int, metrics, imetrics) -> None:
-    path = _chunk_path(out, c)
-    tmp = path.with_name(path.name + ".tmp.npz")
-    np.savez(tmp, start=start, stop=stop, metrics=metrics, imetrics=imetrics)
+    """Write chunk ``c`` atomically: its final name appears only once the file is complete."""
+    path, tmp = _chunk_path(out, c), _chunk_tmp_path(out, c)
+    with open(tmp, "wb") as f:  # a file object: np.savez would append ".npz" to a name
+        np.savez(f, start=start, stop=stop, metrics=metrics, imetrics=imetrics)
     os.replace(tmp, path)  # atomic: a chunk file is either complete or absent
 
 
@@ -228,8 +234,11 @@ def run_sweep(scenario, *, samples: int | None = None, seed: int | None = None, 
               scheduler: str | None = None, client=None, chunk_size: int | None = None,
               resume: bool = False, progress: bool = True, threads: int | None = None,
               retries: int = 3, worst: int = 5, figures: bool = True,
-              connect_timeout: float = 20.0) -> SweepOutcome:
+              connect_timeout: float = 20.0, replicates: bool = False) -> SweepOutcome:
     """Run (or resume) a sweep of ``scenario``; write the output folder; return the outcome.
+
+    A scenario without a ``[sweep]`` table (and no ``spec``), or a spec that varies nothing,
+    raises :class:`ScenarioError` unless ``replicates=True`` (N identical copies, on purpose).
 
     ``samples``, ``seed``, ``chunk_size`` default to the spec's (the scenario's ``[sweep]``
     table, or ``spec``); on resume the chunk size defaults to the one on disk. ``client``: an
@@ -238,9 +247,9 @@ def run_sweep(scenario, *, samples: int | None = None, seed: int | None = None, 
     chunk's task.
     Ctrl-C returns with ``status = "interrupted"`` after saving what is done.
     """
-    from twinlift.sampling import SweepSpec, draw_samples
+    from twinlift.sampling import draw_samples, sweep_spec_of
 
-    spec = spec or getattr(scenario, "sweep", None) or SweepSpec()
+    spec = sweep_spec_of(scenario, spec, replicates)
     n = spec.samples if samples is None else int(samples)
     seed = spec.seed if seed is None else int(seed)
     out = Path(out)
@@ -325,6 +334,9 @@ def run_sweep(scenario, *, samples: int | None = None, seed: int | None = None, 
                              threads=threads, connect_timeout=connect_timeout)
     except KeyboardInterrupt:
         status = "interrupted"
+        # a Ctrl-C between a chunk's rename and its bookkeeping must not lose the chunk: the
+        # folder held none of ``todo`` at the start, so each one on disk now was written here
+        computed[:] = sorted(set(computed) | (_finished_chunks(out) & set(todo)))
     finally:
         if bar is not None:
             bar.close()
@@ -439,7 +451,7 @@ def _assemble(scenario, problem, table, bounds, out, status, computed, reused, e
         f.attrs["seed"] = seed
         f.attrs["samples"] = len(table)
         f.attrs["samples_done"] = len(rows)
-        from twinlift import __version__
+        from twinlift._version import __version__
 
         f.attrs["twinlift_version"] = __version__
     os.replace(tmp, out / "sweep.h5")
@@ -579,20 +591,24 @@ def sweep_figures(table, problem, scenario, out: Path) -> list[Path]:
             frac = [converged[which == b].mean() if np.any(which == b) else np.nan
                     for b in range(10)]
             twin = ax.twinx()
-            twin.plot(0.5 * (edges[1:] + edges[:-1]), frac, "k.-", lw=1, label="fraction")
+            twin.plot(0.5 * (edges[1:] + edges[:-1]), frac, "k.-", lw=1,
+                      label="fraction converged (10 bins, right axis)")
             twin.set_ylim(-0.05, 1.05)
             twin.set_ylabel("fraction converged")
+            return ax.get_legend_handles_labels()[0] + twin.get_lines()
+        return ax.get_legend_handles_labels()[0]
 
     if angle_cols:
         angle = np.degrees(table[angle_cols].to_numpy(float).max(axis=1))
         fig = Figure(figsize=(6.4, 4.2), layout="constrained")
         ax = fig.add_subplot()
-        scatter(ax, angle, "initial cable-angle error, max over cables (deg)")
+        handles = scatter(ax, angle, "initial cable-angle error, max over cables (deg)")
         ax.set_ylabel("final error |z(T)|")
-        ax.legend(loc="upper left", fontsize=8)
+        fig.legend(handles=handles, loc="outside lower center", ncol=3, fontsize=8,
+                   frameon=False)
         ax.set_title(f"{scenario.name}: convergence vs initial cable-angle error")
         paths.append(out / "convergence_vs_cable_angle.png")
-        fig.savefig(paths[-1], dpi=120)
+        fig.savefig(paths[-1], dpi=120, bbox_inches="tight")
     param_cols = [c for c in table.columns if c.startswith(("params.", "gains."))]
     if param_cols:
         from twinlift.layout import GAIN_FIELDS, PARAM_FIELDS
@@ -607,15 +623,18 @@ def sweep_figures(table, problem, scenario, out: Path) -> list[Path]:
                        else problem.gains_nominal[GAIN_FIELDS[name]])
             ax = fig.add_subplot(rows, cols, i + 1)
             rel = 100.0 * (table[column].to_numpy(float) / nominal - 1.0)
-            scatter(ax, rel, f"{column}: error vs nominal (%)")
+            handles = scatter(ax, rel, f"{column}: error vs nominal (%)")
             if i % cols == 0:
                 ax.set_ylabel("final error |z(T)|")
+        fig.legend(handles=handles, loc="outside lower center", ncol=3, fontsize=8,
+                   frameon=False)
+        # the note on its own line: one panel is narrower than the title
         fig.suptitle(f"{scenario.name}: convergence vs parameter error"
-                     + (" (plant only: the controller keeps the nominal values)"
+                     + ("\n(params: plant only, the controller keeps the nominal values)"
                         if any(c.startswith("params.") and f"controller.{c}" not in table
-                               for c in param_cols) else ""))
+                               for c in param_cols) else ""), fontsize=10)
         paths.append(out / "convergence_vs_parameter.png")
-        fig.savefig(paths[-1], dpi=120)
+        fig.savefig(paths[-1], dpi=120, bbox_inches="tight")
     settling = table["settling_time"].to_numpy(float)
     fig = Figure(figsize=(6.4, 4.0), layout="constrained")
     ax = fig.add_subplot()
@@ -627,7 +646,7 @@ def sweep_figures(table, problem, scenario, out: Path) -> list[Path]:
     ax.set_title(f"{scenario.name}: settling times ({settling.size - finite.size} of "
                  f"{settling.size} never settle)")
     paths.append(out / "settling_times.png")
-    fig.savefig(paths[-1], dpi=120)
+    fig.savefig(paths[-1], dpi=120, bbox_inches="tight")
     return paths
 
 
@@ -660,6 +679,9 @@ def add_sweep_parser(subparsers) -> argparse.ArgumentParser:
                    help="output folder (default out/sweep-<name>)")
     p.add_argument("--resume", action="store_true",
                    help="continue the sweep in --out, skipping finished chunks")
+    p.add_argument("--replicates", action="store_true",
+                   help="allow a scenario whose samples are all the same (no [sweep] table, or "
+                        "one that varies nothing): N identical copies")
     p.add_argument("--worst", type=int, default=5, help="worst cases to keep as scenarios")
     p.add_argument("--no-figures", action="store_true", help="skip the figures")
     p.add_argument("--quiet", action="store_true", help="no progress bar, short summary")
@@ -714,6 +736,7 @@ def cmd_sweep(args) -> int:
             outcome = run_sweep(scenario, samples=args.samples, seed=args.seed, out=out,
                                 workers=args.workers, scheduler=args.scheduler,
                                 chunk_size=args.chunk_size, resume=args.resume,
+                                replicates=getattr(args, "replicates", False),
                                 progress=not args.quiet, worst=args.worst,
                                 figures=not args.no_figures)
         if not args.quiet:

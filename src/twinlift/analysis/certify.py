@@ -54,6 +54,7 @@ from twinlift.analysis.lyapunov import (
     ultimate_bound,
 )
 from twinlift.control.geometric import control_terms
+from twinlift.engine.compile import project_initial_state
 from twinlift.errors import InitialStateProjectedWarning, ScenarioError
 from twinlift.layout import FF_EXACT, Q_1, Q_2, Q_R, STATE_FIELDS, V_R, W_1, W_2, W_R, X_R
 from twinlift.reference import sample_reference
@@ -120,8 +121,6 @@ def shrink_initial_errors(scenario: Scenario, sigma: float) -> Scenario:
     ``σ``; ``ω_i(0) = Π_{q_i} ω̃_i + σ Π_{q_i} e_ωi(0)``. ``σ = 1`` gives back the (projected)
     initial state, ``σ = 0`` the state on the reference (all errors zero).
     """
-    from twinlift.simulate import project_initial_state
-
     if not 0.0 <= sigma <= 1.0:
         raise ScenarioError(f"sigma = {sigma!r}: must lie in [0, 1]", field="sigma")
     x0, _ = project_initial_state(scenario.initial.to_array(), warn=False)
@@ -150,8 +149,6 @@ def shrink_initial_errors(scenario: Scenario, sigma: float) -> Scenario:
 
 def initial_lyapunov(scenario: Scenario, gains: Any, free: FreeConstants) -> float:
     """``V(0)`` of a scenario's (projected) initial state for given gains and constants."""
-    from twinlift.simulate import project_initial_state
-
     x0, _ = project_initial_state(scenario.initial.to_array(), warn=False)
     xd, qd = sample_reference(scenario.reference, np.array([0.0]))
     terms = trajectory_terms_from_states(x0[None], xd, qd, scenario.params.to_array(), gains)
@@ -160,8 +157,6 @@ def initial_lyapunov(scenario: Scenario, gains: Any, free: FreeConstants) -> flo
 
 def _initial_lyapunov_fn(scenario: Scenario, gains: Any):
     """``free -> V(0)``: the error vectors at t = 0 are computed once for these gains."""
-    from twinlift.simulate import project_initial_state
-
     x0, _ = project_initial_state(scenario.initial.to_array(), warn=False)
     xd, qd = sample_reference(scenario.reference, np.array([0.0]))
     terms = trajectory_terms_from_states(x0[None], xd, qd, scenario.params.to_array(), gains)
@@ -194,6 +189,61 @@ def _trajectory_measurements(terms: TrajectoryTerms, V: np.ndarray, cert: Certif
         inside = domain.contains(terms.z, terms.psi, rtol=1e-9)
         out["fraction_in_domain"] = _num(inside.mean())
     return out
+
+
+#: what each condition of Theorem 4.1 (docs/equations.md §7) means, by its number
+CONDITION_MEANINGS: dict[str, str] = {
+    "1": "V is positive definite: P_lower > 0, i.e. c_x < sqrt(k_x) and c_qi < sqrt(k_qi)",
+    "2": "V decreases: lambda_min(W) > 0, so dV/dt <= -z'Wz < 0 wherever the domain's "
+         "constants hold",
+    "3": "the rod and cable direction errors stay in the domain: V(0) < (k_qi - c_qi^2) psi_i "
+         "keeps every Psi_i below its bound psi_i",
+    "3b": "the position, velocity and angular-velocity errors stay in the domain: the set "
+          "{V <= V(0)} lies inside the bounds on |e_x|, |e_v|, |e_w|",
+}
+
+
+#: the same, short: in the line that says a condition fails
+CONDITION_SHORT: dict[str, str] = {
+    "1": "V positive definite, P_lower > 0",
+    "2": "V decreases, lambda_min(W) > 0",
+    "3": "rod and cable direction errors stay in the domain",
+    "3b": "position, velocity and angular-velocity errors stay in the domain",
+}
+
+
+def _condition_number(name: str) -> str:
+    """``"2: lambda_min(W) > 0"`` -> ``"2"``."""
+    return name.split(":", 1)[0].strip()
+
+
+def _failure_text(c) -> str:
+    """``condition 2 (V decreases, lambda_min(W) > 0) fails: <message>``."""
+    number = _condition_number(c.name)
+    meaning = CONDITION_SHORT.get(number, c.name)
+    return f"condition {number} ({meaning}) fails: {c.message}"
+
+
+def _legend_lines() -> list[str]:
+    """The head of the report: Theorem 4.1's conditions in words, and what V(0) is."""
+    lines = ["Theorem 4.1 (docs/equations.md §7) proves that the tracking errors z converge "
+             "exponentially from a domain of errors when"]
+    lines += [f"  condition {k:<2}  {m}" for k, m in CONDITION_MEANINGS.items()]
+    lines.append("  V is the Lyapunov function; it depends on the free constants c_x, c_qr, c_qj "
+                 "that each certificate chooses, so V(0) (V at the scenario's initial state) is "
+                 "always given with the constants of the certificate it is compared with.")
+    return lines
+
+
+def _domain_text(d: Domain) -> str:
+    """A domain in words with units (bounds that are infinite are left out)."""
+    parts = [f"Psi_r <= {d.psi_r:.3g}", f"Psi_1 <= {d.psi_1:.3g}", f"Psi_2 <= {d.psi_2:.3g}"]
+    for name, unit in (("e_x", "m"), ("e_v", "m/s"), ("e_wr", "rad/s"), ("e_w1", "rad/s"),
+                       ("e_w2", "rad/s")):
+        value = getattr(d, name)
+        if math.isfinite(value):
+            parts.append(f"|{name}| <= {value:.3g} {unit}")
+    return ", ".join(parts)
 
 
 # ==============================================================================================
@@ -286,65 +336,101 @@ class CertificateReport:
         return out
 
     def summary_text(self) -> str:
-        """A short human summary (what the CLI prints)."""
+        """The human summary the CLI prints: what each condition of Theorem 4.1 means, then
+        the a-posteriori certificate (visited domain), the a-priori ones (largest certified
+        scaling of it, a given domain) and the gain search, each in words."""
         lines = [f"certify: scenario {self.scenario!r} (simulation {self.status})"]
         if self.failure:
             lines.append(f"  simulation: {self.failure}")
+        lines += _legend_lines()
         v = self.visited
         if v is not None:
-            d = v.domain
-            lines.append(
-                f"  visited domain: psi_r={d.psi_r:.3g} psi_1={d.psi_1:.3g} psi_2={d.psi_2:.3g} "
-                f"|e_x|<={d.e_x:.3g} |e_v|<={d.e_v:.3g} |e_wr|<={d.e_wr:.3g}; "
-                f"sup|w~_j| = {v.constants.Omega_1:.3g}, {v.constants.Omega_2:.3g}")
+            lines.append("A posteriori, on the domain this run visits (constants measured along "
+                         "the run; conditions 1 and 2 required):")
+            lines.append(f"  domain: {_domain_text(v.domain)}; largest cable-direction rate "
+                         f"sup|omega~_j| = {v.constants.Omega_1:.3g}, "
+                         f"{v.constants.Omega_2:.3g} rad/s")
             verdict = "CERTIFIED" if v.certified else "NOT certified"
-            lines.append(f"  gains {verdict} on it (a posteriori): lambda_min(W) = "
-                         f"{v.lambda_W:.4g} at the best c's; paper's block W: "
-                         f"{self.visited_paper.lambda_W:.4g}")
+            lines.append(f"  the scenario's gains are {verdict} there: lambda_min(W) = "
+                         f"{v.lambda_W:.4g} at the free constants c_x, c_qr, c_qj that maximise "
+                         f"it (with the paper's block form of W: "
+                         f"{self.visited_paper.lambda_W:.4g})")
             if v.certified:
-                lines.append(f"    V decays at >= {v.rate_V:.4g} 1/s along the run "
-                             f"(measured {self.measured.get('rate_measured') or float('nan'):.4g})")
-            for c in v.failing():
-                lines.append(f"    fails {c.name}: {c.message}")
+                lines.append(f"  so V decays at >= {v.rate_V:.4g} 1/s along the run "
+                             f"(measured {self.measured.get('rate_measured') or float('nan'):.4g}"
+                             " 1/s)")
+            lines += [f"  {_failure_text(c)}" for c in v.failing()]
         if self.region is not None:
-            r = self.region
-            if r.scale and r.certificate is not None:
-                lines.append(
-                    f"  a priori: {r.scale:.3g} x visited domain is certified "
-                    f"(lambda_W = {r.certificate.lambda_W:.3g}, "
-                    f"rate {r.certificate.rate_V:.3g} 1/s, "
-                    f"level V < {r.certificate.level:.3g}; this run's V(0) = "
-                    f"{self.region_V0:.3g})")
-            else:
-                lines.append("  a priori: no scaling of the visited domain down to "
-                             f"{r.bracket[1]:.2g} is certified")
+            lines += self._region_lines()
         if self.user is not None:
             u = self.user
             verdict = "CERTIFIED" if u.certified else "NOT certified"
-            lines.append(f"  user domain: {verdict} (lambda_W = {u.lambda_W:.4g}, level "
-                         f"{u.level:.4g}, V(0) = {u.V0:.4g})")
-            for c in u.failing():
-                lines.append(f"    fails {c.name}: {c.message}")
+            lines.append("A priori, on the user domain given with --domain (constants bounded "
+                         "over it; conditions 1, 2, 3, 3b required):")
+            lines.append(f"  domain: {_domain_text(u.domain)}")
+            lines.append(f"  the scenario's gains are {verdict} there: lambda_min(W) = "
+                         f"{u.lambda_W:.4g}, certified level V < {u.level:.4g}; this run's "
+                         f"V(0) = {u.V0:.4g} (with this certificate's free constants)")
+            lines += [f"  {_failure_text(c)}" for c in u.failing()]
         if self.search is not None:
-            s = self.search
-            if s.certificate is not None and s.scale.scale:
-                c = s.certificate
-                gains = ", ".join(f"{k}={val:.3g}" for k, val in s.scale.gains.items())
-                lines.append(f"  search: {s.scale.scale:.3g} x template certified with {gains}")
-                lines.append(f"    lambda_W = {c.lambda_W:.4g}, rate {c.rate_V:.4g} 1/s, "
-                             f"level {c.level:.4g}")
-                own = s.own_start
-                lines.append(f"    from the scenario's initial state: {own.get('status')}, "
-                             f"final |z| = {own.get('z_final') or float('nan'):.3g}")
-                cs = s.certified_start
-                if cs:
-                    lines.append(
-                        f"    from initial errors x {s.sigma:.3g} (V(0) below the level): "
-                        f"{cs.get('status')}, in domain {cs.get('fraction_in_domain')}, "
-                        f"V/envelope <= {cs.get('V_over_envelope_max') or float('nan'):.3g}")
-            else:
-                lines.append("  search: no gains found that certify any scaling of the template")
+            lines += self._search_lines()
         return "\n".join(lines)
+
+    def _region_lines(self) -> list[str]:
+        r = self.region
+        lines = ["A priori, on scaled copies of the visited domain (constants bounded over the "
+                 "whole domain; conditions 1, 2, 3, 3b required):"]
+        if not (r.scale and r.certificate is not None):
+            lines.append("  no scaling of the visited domain down to "
+                         f"{r.bracket[1]:.2g} × is certified for the scenario's gains")
+            return lines
+        c = r.certificate
+        lines.append(f"  {r.scale:.3g} × the visited domain is certified for the scenario's "
+                     f"gains: lambda_min(W) = {c.lambda_W:.3g}, and every state with "
+                     f"V < {c.level:.3g} stays in it and V decays at >= {c.rate_V:.3g} 1/s")
+        if self.region_V0 is not None:
+            inside = self.region_V0 < c.level
+            where = ("inside: the certificate covers this run" if inside else
+                     f"{self.region_V0 / c.level:.2g} × that level: the certificate does not "
+                     "cover this run's start")
+            lines.append(f"  this run's initial state: V(0) = {self.region_V0:.4g} (with this "
+                         f"certificate's free constants), {where}")
+        return lines
+
+    def _search_lines(self) -> list[str]:
+        s = self.search
+        lines = ["Gain search (gains and free constants maximising the certified scaling of "
+                 "the template):"]
+        where = (f"the domain the {self.scenario!r} run visits" if self.user is None
+                 else "the user domain given with --domain")
+        if s.certificate is None or not s.scale.scale:
+            lines.append(f"  no gains found that certify any scaling of {where}")
+            return lines
+        c = s.certificate
+        gains = ", ".join(f"{k}={val:.3g}" for k, val in s.scale.gains.items())
+        own = (f" (the scenario's own gains: {self.region.scale:.3g} ×)"
+               if self.user is None and self.region is not None and self.region.scale else "")
+        lines.append(f"  the searched gains {gains} certify {s.scale.scale:.3g} × {where}{own}: "
+                     f"every state with V < {c.level:.4g} stays in it and V decays at >= "
+                     f"{c.rate_V:.4g} 1/s (lambda_min(W) = {c.lambda_W:.4g})")
+        own_run = s.own_start
+        v0_text = " (" + ("inside" if own_run.get("inside_certified_level") else "outside") \
+            + " the certified level)"
+        lines.append(f"  run with them from the scenario's initial state{v0_text}: "
+                     f"{own_run.get('status')}, final |z| = "
+                     f"{own_run.get('z_final') or float('nan'):.3g}")
+        cs = s.certified_start
+        if cs:
+            frac = cs.get("fraction_in_domain")
+            lines.append(
+                f"  run with them from the initial errors scaled by {s.sigma:.3g} "
+                f"(V(0) = {cs.get('V0_over_level') or float('nan'):.3g} × the certified level, "
+                f"rk4): {cs.get('status')}, in the certified domain at "
+                f"{100.0 * frac if frac is not None else float('nan'):.4g} % of the samples, "
+                f"max V(t) / (V(0) exp(-rate t)) = "
+                f"{cs.get('V_over_envelope_max') or float('nan'):.3g} (<= 1: the certified decay "
+                f"holds), final |z| = {cs.get('z_final') or float('nan'):.3g}")
+        return lines
 
 
 # ==============================================================================================
@@ -630,7 +716,7 @@ def write_disturbance_study(study: dict[str, Any], out: str | Path) -> dict[str,
     paths = {"json": out / "disturbance_study.json"}
     paths["json"].write_text(json.dumps(study, indent=2, allow_nan=False) + "\n")
     rows = [r for r in study["levels"] if r.get("ultimate_z") and r["level"] > 0]
-    fig = Figure(figsize=(6.0, 4.2))
+    fig = Figure(figsize=(6.0, 4.2), layout="constrained")
     FigureCanvasAgg(fig)
     ax = fig.add_subplot(1, 1, 1)
     if rows:
@@ -640,16 +726,16 @@ def write_disturbance_study(study: dict[str, Any], out: str | Path) -> dict[str,
         if b:
             ax.loglog(*zip(*b, strict=True), "s--", label="Theorem 6.1 bound")
     ax.set_xlabel("disturbance bound (N) on " + ", ".join(study["channels"]))
-    ax.set_ylabel("|z|")
+    ax.set_ylabel("ultimate error |z| over the tail\n(z = all eight errors, mixed units)")
     slope = study.get("slope")
     ax.set_title(f"{study['scenario']}: ultimate error vs disturbance"
                  + (f" (slope {slope:.2f})" if slope is not None else ""))
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend()
-    fig.tight_layout()
+    if ax.get_lines():
+        ax.legend()
     for ext in ("png", "pdf"):
         paths[ext] = out / f"disturbance_study.{ext}"
-        fig.savefig(paths[ext], dpi=130)
+        fig.savefig(paths[ext], dpi=130, bbox_inches="tight")
     return paths
 
 
@@ -664,7 +750,8 @@ def add_certify_parser(subparsers) -> argparse.ArgumentParser:
     p = subparsers.add_parser(
         "certify", help="Theorem 4.1 certificate for a scenario's gains (and a gain search)",
         description="Simulate the scenario, measure the domain its trajectory visits and "
-                    "evaluate the Lyapunov certificate of Theorem 4.1 (docs/equations.md §7) there, "
+                    "evaluate the Lyapunov certificate of Theorem 4.1 (docs/equations.md §7) "
+                    "there, "
                     "on the largest certifiable scaling of it, and on a given domain.")
     p.add_argument("scenario", nargs="?", type=Path, help="scenario TOML file")
     p.add_argument("--preset", help="use a preset instead of a file")
@@ -691,6 +778,9 @@ def add_disturb_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--tail", type=float, default=0.25,
                    help="fraction of the run over which the ultimate error is measured")
     p.add_argument("--out", type=Path, default=Path("out/disturb"), help="output folder")
+    from twinlift.cli import add_force_option
+
+    add_force_option(p)
     return p
 
 
@@ -703,6 +793,10 @@ def cmd_disturb(args) -> int:
                                 field="scenario")
         scenario = (load_scenario(args.scenario) if args.scenario is not None
                     else Scenario.preset(args.preset))
+        from twinlift.cli import refuse_overwrite
+
+        refuse_overwrite("disturb", args.out, "disturbance_study.json",
+                         getattr(args, "force", False))
         try:
             levels = [float(v) for v in str(args.levels).split(",")]
         except ValueError:

@@ -1,6 +1,7 @@
 """The elastic → reduced study: how the elastic closed loop approaches the reduced one as ε → 0.
 
-``docs/equations.md`` §2.2 writes the cables as ``k = k̄/ε²``, ``c = c̄/ε``; Proposition 4.3 of the paper
+``docs/equations.md`` §2.2 writes the cables as ``k = k̄/ε²``, ``c = c̄/ε``; Proposition 4.3 of the
+paper
 claims ``x(t, ε) − x(t) = O(ε)`` for the closed loop, and erratum E27 reports that the rod position
 was measured to deviate by O(ε²). This module measures it.
 
@@ -560,6 +561,9 @@ def add_perturbation_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--duration", type=_number(True), default=DEFAULT_DURATION,
                    help=f"horizon, s (default {DEFAULT_DURATION:g})")
     p.add_argument("--out", type=Path, default=Path("out/perturbation"), help="output folder")
+    from twinlift.cli import add_force_option
+
+    add_force_option(p)
     p.add_argument("--no-dt-check", action="store_true",
                    help="skip the re-runs at twice the step (the convergence check in dt)")
     p.add_argument("--quiet", action="store_true", help="print only the table")
@@ -576,6 +580,10 @@ def cmd_perturbation(args) -> int:
             print(message, flush=True)
 
     try:
+        from twinlift.cli import refuse_overwrite
+
+        refuse_overwrite("perturbation", args.out, "perturbation.json",
+                         getattr(args, "force", False))
         study = run_perturbation_study(
             eps_list=args.eps, kbar=args.kbar, cbar=args.cbar, start=args.start,
             duration=args.duration, check_dt=not getattr(args, "no_dt_check", False),

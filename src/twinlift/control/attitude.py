@@ -1,4 +1,5 @@
-"""Attitude tracking layer (``docs/equations.md`` §5): from the commanded thrust force ``u_j`` to the
+"""Attitude tracking layer (``docs/equations.md`` §5): from the commanded thrust force ``u_j`` to
+the
 thrust magnitude ``f_j`` and body moment ``M_j`` of quadrotor j (Lee et al.'s geometric controller).
 
     b3 = u_j/|u_j|,   b2 = (b3 × b1d)/|b3 × b1d|,   R_jd = [b2 × b3, b2, b3] ∈ SO(3)
@@ -22,8 +23,19 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from twinlift.geometry import add, cross, dot, norm, scale, sub, unit
-from twinlift.models.quadrotor import angular_acceleration, column, mat_t_vec, mat_vec
+from twinlift.geometry import (
+    add,
+    column,
+    cross,
+    dot,
+    mat_t_vec,
+    mat_vec,
+    norm,
+    scale,
+    solve3,
+    sub,
+    unit,
+)
 
 
 @njit(cache=True)
@@ -146,6 +158,7 @@ def attitude_outputs_dict(j, u, R, Omega, Omega_d, Omega_d_dot, b1d, J_Q, k_R, k
         f"b3_{j}": R_d[:, 2].copy(), f"R_{j}d": R_d, f"e_R{j}": np.array(e_R),
         f"e_Omega{j}": np.array(e_Omega), f"f_{j}": f, f"M_{j}": np.array(M),
         f"applied_force_{j}": f * R[:, 2],
-        f"Omega_{j}_dot": np.array(angular_acceleration(Omega, M, J_Q)),
+        # the rigid-body equation J_Q Ω̇ = M − Ω × J_Q Ω (models.quadrotor.angular_acceleration)
+        f"Omega_{j}_dot": np.array(solve3(J_Q, sub(M, cross(Omega, mat_vec(J_Q, Omega))))),
         f"angle_R_{j}_to_R_{j}d_deg": float(np.degrees(angle)),
     }

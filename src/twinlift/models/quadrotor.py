@@ -11,41 +11,16 @@ from __future__ import annotations
 
 from numba import njit
 
-from twinlift.geometry import cross, dot, rotate_about, scale, sub, tangent, unit
-
-
-@njit(cache=True)
-def column(A, k):
-    """Column ``k`` of the (3, 3) array ``A`` as a 3-tuple."""
-    return (A[0, k], A[1, k], A[2, k])
-
-
-@njit(cache=True)
-def mat_vec(A, v):
-    """``A v`` for a (3, 3) array and a 3-tuple."""
-    return (A[0, 0] * v[0] + A[0, 1] * v[1] + A[0, 2] * v[2],
-            A[1, 0] * v[0] + A[1, 1] * v[1] + A[1, 2] * v[2],
-            A[2, 0] * v[0] + A[2, 1] * v[1] + A[2, 2] * v[2])
-
-
-@njit(cache=True)
-def mat_t_vec(A, v):
-    """``Aᵀ v`` for a (3, 3) array and a 3-tuple."""
-    return (A[0, 0] * v[0] + A[1, 0] * v[1] + A[2, 0] * v[2],
-            A[0, 1] * v[0] + A[1, 1] * v[1] + A[2, 1] * v[2],
-            A[0, 2] * v[0] + A[1, 2] * v[1] + A[2, 2] * v[2])
-
-
-@njit(cache=True)
-def solve3(A, b):
-    """``A⁻¹ b`` for an invertible (3, 3) array, by Cramer's rule on its columns."""
-    c0 = column(A, 0)
-    c1 = column(A, 1)
-    c2 = column(A, 2)
-    c1xc2 = cross(c1, c2)
-    inv_det = 1.0 / dot(c0, c1xc2)
-    return (dot(b, c1xc2) * inv_det, dot(b, cross(c2, c0)) * inv_det,
-            dot(b, cross(c0, c1)) * inv_det)
+from twinlift.geometry import (
+    cross,
+    mat_vec,
+    rotate_about,
+    scale,
+    solve3,
+    sub,
+    tangent,
+    unit,
+)
 
 
 @njit(cache=True)

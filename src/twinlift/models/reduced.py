@@ -204,3 +204,15 @@ def reduced_outputs_dict(x, u_1, u_2, params) -> dict[str, object]:
         "a_2": np.array(a_2), "q_1_dot": dx[Q_1:Q_1 + 3], "omega_1_dot": np.array(w_1_dot),
         "q_2_dot": dx[Q_2:Q_2 + 3], "omega_2_dot": np.array(w_2_dot),
     }
+
+
+@njit(cache=True)
+def quadrotor_separation(x, params):
+    """|x_Q2 − x_Q1| (m) for a reduced state, with ``x_Qj = p_j − L_c q_j``."""
+    L_r = params[P_L_R]
+    L_c = params[P_L_C]
+    d = 0.0
+    for c in range(3):
+        diff = 2.0 * L_r * x[Q_R + c] - L_c * (x[Q_2 + c] - x[Q_1 + c])
+        d += diff * diff
+    return np.sqrt(d)

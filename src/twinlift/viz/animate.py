@@ -40,12 +40,15 @@ from matplotlib.figure import Figure
 from .plots import BLUE, GOLD, GREEN, RED
 
 __all__ = ["FfmpegMissingError", "ReplayScene", "body_frames", "ffmpeg_available",
-           "frame_indices", "replay_scene", "write_animation", "write_gif", "write_mp4"]
+           "frame_indices", "replay_scene", "trail_samples", "write_animation", "write_gif",
+           "write_mp4"]
 
 #: frames beyond which the frame rate is lowered (GIF size and rendering time stay modest)
 MAX_FRAMES = 400
 #: seconds of rod-centre and quadrotor trail shown behind the current position
 TRAIL_SECONDS = 4.0
+#: at most this many points per trail in a frame (a 4-s trail has 2,000 samples at dt = 2 ms)
+TRAIL_POINTS = 200
 #: colour map of the cable tension
 TENSION_CMAP = "viridis"
 ROD_COLOR = "#222222"
@@ -97,6 +100,16 @@ def frame_indices(t: np.ndarray, speed: float = 1.0, fps: float = 20.0,
     if idx[-1] != t.size - 1 and n < max_frames:
         idx = np.append(idx, t.size - 1)
     return np.unique(idx).astype(int), float(fps)
+
+
+def trail_samples(start: int, stop: int, points: int = TRAIL_POINTS) -> np.ndarray:
+    """Sample indices of a trail from ``start`` to ``stop`` (both included), at most about
+    ``points`` of them, evenly strided; ``stop`` is always the last one (the current sample)."""
+    stride = max(1, (stop - start) // max(points - 1, 1))
+    idx = np.arange(start, stop + 1, stride)
+    if idx.size == 0 or idx[-1] != stop:
+        idx = np.append(idx, stop)
+    return idx
 
 
 # --------------------------------------------------------------------------- geometry
@@ -315,13 +328,18 @@ class _Artists:
         fig.text(0.01, 0.975, scene.title, fontsize=10, va="top", weight="bold")
         self.text = fig.text(0.01, 0.93, "", fontsize=7.5, va="top", family="monospace")
 
+    def moving_lines(self) -> list:
+        """The lines that change from frame to frame, in the order they were added."""
+        return [self.desired_rod, self.trail, *self.quad_trails, *self.cables, self.rod,
+                self.ends, *self.arms, *self.thrust]
+
     def update(self, k: int) -> None:
         s = self.scene
         i = s.indices[k]
-        start = s.trail_start(k)
-        self.trail.set_data_3d(*s.centre[start:i + 1].T)
+        trail = trail_samples(s.trail_start(k), int(i))
+        self.trail.set_data_3d(*s.centre[trail].T)
         for j in range(2):
-            self.quad_trails[j].set_data_3d(*s.quad_paths[start:i + 1, j].T)
+            self.quad_trails[j].set_data_3d(*s.quad_paths[trail, j].T)
             cable = np.stack([s.quads[k, j], s.rod[k, j]])
             self.cables[j].set_data_3d(*cable.T)
             self.cables[j].set_color(self.cmap(self.norm(s.tensions[k, j])))
@@ -341,6 +359,7 @@ class _Artists:
 def _write(result: Any, path: str | Path, writer_factory, *, speed: float, fps: float,
            max_frames: int, size: tuple[float, float], dpi: float, elev: float,
            azim: float) -> Path:
+    """Write through a matplotlib movie writer (every frame redrawn in full; used for MP4)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     scene = replay_scene(result, speed=speed, fps=fps, max_frames=max_frames)
@@ -356,17 +375,102 @@ def _write(result: Any, path: str | Path, writer_factory, *, speed: float, fps: 
     return path
 
 
+def _blit_frames(artists: _Artists):
+    """The frames of an animation as RGB ``PIL.Image`` s, drawn by blitting.
+
+    The static part (panes, ticks, labels, desired path, colour bar, legend, title) is rendered
+    once; each frame restores it and draws only the moving artists, in the order a full redraw
+    uses (lines in the order they were added, then the rotor discs far to near, then the
+    readout, which Pillow writes). A full 3-D redraw per frame made a 20-s GIF take a minute.
+    """
+    from PIL import Image
+
+    fig, ax, canvas = artists.fig, artists.ax, artists.fig.canvas
+    lines = artists.moving_lines()
+    for a in (*lines, *artists.discs, artists.text):
+        a.set_animated(True)
+    canvas.draw()  # animated artists are left out: this is the background
+    background = canvas.copy_from_bbox(fig.bbox)
+    renderer = canvas.get_renderer()
+    width, height = canvas.get_width_height()
+    readout = _readout_drawer(artists.text, renderer, height)
+    for k in range(artists.scene.n_frames):
+        artists.update(k)
+        canvas.restore_region(background)
+        for line in lines:
+            ax.draw_artist(line)  # Line3D projects with the axes' matrix of the first draw
+        for disc in sorted(artists.discs, key=lambda d: d.do_3d_projection(), reverse=True):
+            disc.draw(renderer)
+        rgba = bytes(canvas.buffer_rgba())
+        frame = Image.frombuffer("RGBA", (width, height), rgba, "raw", "RGBA", 0, 1)
+        yield readout(frame.convert("RGB"), artists.text.get_text())
+
+
+def _readout_drawer(text: Any, renderer: Any, height: int):
+    """A function ``(image, string) -> image`` writing ``string`` where ``text`` would be.
+
+    Pillow draws the per-frame readout: matplotlib's Agg text is the slowest part of a frame.
+    Same font file, colour and position as the ``text`` artist; the size is matched to the
+    width Agg gives the same string (``height``: image height, px).
+    """
+    from matplotlib.font_manager import findfont
+    from PIL import ImageDraw, ImageFont
+
+    prop = text.get_fontproperties()
+    sample = "t =  10.00 s   |e_x| = 1.05e-05 m"
+    agg_width = renderer.get_text_width_height_descent(sample, prop, ismath=False)[0]
+    file = findfont(prop)
+    nominal = text.get_fontsize() * renderer.dpi / 72.0
+    size = nominal * agg_width / ImageFont.truetype(file, size=nominal).getlength(sample)
+    font = ImageFont.truetype(file, size=size)
+    x_frac, y_frac = text.get_position()
+
+    def draw(image, string: str):
+        xy = (x_frac * image.width, (1.0 - y_frac) * height)
+        ImageDraw.Draw(image).multiline_text(xy, string, fill=text.get_color(), font=font,
+                                             spacing=0.2 * size, anchor="la")
+        return image
+
+    return draw
+
+
+def _save_gif(frames, path: Path, fps: float) -> None:
+    """Save RGB frames as a looping GIF, all mapped to one palette (that of the first frame).
+
+    The first frame holds the colour bar, so its palette has the tension colours of every later
+    cable; one palette for all frames keeps the file small and is 40x faster than the adaptive
+    palette per frame that matplotlib's PillowWriter asks for. The first frame goes through
+    the same (slightly approximate) mapping as the others, so a steady colour such as the white
+    background is the same in every frame and the loop does not flicker.
+    """
+    from PIL import Image
+
+    frames = iter(frames)
+    first = next(frames)
+    palette = first.quantize(colors=256, method=Image.Quantize.MAXCOVERAGE,
+                             dither=Image.Dither.NONE)
+    mapped = [f.quantize(palette=palette, dither=Image.Dither.NONE)
+              for f in (first, *frames)]
+    mapped[0].save(path, save_all=True, append_images=mapped[1:], duration=1000.0 / fps,
+                   loop=0, optimize=False)
+
+
 def write_gif(result: Any, path: str | Path, *, speed: float = 1.0, fps: float = 12.0,
               max_frames: int = MAX_FRAMES, size: tuple[float, float] = (7.2, 5.4),
               dpi: float = 90, elev: float = 24.0, azim: float = -58.0) -> Path:
-    """Write an animated GIF of the run (matplotlib + Pillow); returns the path.
+    """Write an animated GIF of the run (matplotlib rendering, Pillow encoding); returns the path.
 
     It has ``len(frame_indices(result.t, speed, fps, max_frames)[0])`` frames.
     """
-    from matplotlib.animation import PillowWriter
-
-    return _write(result, path, lambda f: PillowWriter(fps=f), speed=speed, fps=fps,
-                  max_frames=max_frames, size=size, dpi=dpi, elev=elev, azim=azim)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    scene = replay_scene(result, speed=speed, fps=fps, max_frames=max_frames)
+    artists = _Artists(scene, size, dpi, elev, azim)
+    try:
+        _save_gif(_blit_frames(artists), path, scene.fps)
+    finally:
+        artists.fig.clear()
+    return path
 
 
 def write_mp4(result: Any, path: str | Path, *, speed: float = 1.0, fps: float = 30.0,

@@ -27,7 +27,7 @@ from .animate import (
 )
 from .plots import BLUE, RED
 
-__all__ = ["DIV_ID", "replay_figure", "write_html"]
+__all__ = ["DIV_ID", "replay_dict", "replay_figure", "write_html"]
 
 #: id of the plot's <div> in the page (a stable hook for scripts and tests)
 DIV_ID = "twinlift-replay"
@@ -118,6 +118,19 @@ def replay_figure(result: Any, *, speed: float = 1.0, fps: float = 15.0,
     """The plotly ``Figure`` of the replay (frames, slider, play/pause, readout)."""
     import plotly.graph_objects as go
 
+    return go.Figure(replay_dict(result, speed=speed, fps=fps, max_frames=max_frames))
+
+
+def replay_dict(result: Any, *, speed: float = 1.0, fps: float = 15.0,
+                max_frames: int = MAX_FRAMES) -> dict:
+    """The replay as a plotly figure dict (``data``, ``layout``, ``frames``).
+
+    The static traces and the layout go through plotly's validation; the frames (the bulk:
+    hundreds of them) are plain dicts of the same traces' ``x, y, z`` (and cable colours).
+    Validating them with ``go.Frame`` took a minute for a 20-s run and changes nothing.
+    """
+    import plotly.graph_objects as go
+
     scene = replay_scene(result, speed=speed, fps=fps, max_frames=max_frames)
     lo, hi = scene.tension_range
     first = _frame_traces(scene, 0)
@@ -157,8 +170,8 @@ def replay_figure(result: Any, *, speed: float = 1.0, fps: float = 15.0,
     for k in range(scene.n_frames):
         traces = _frame_traces(scene, k)
         typed = [{"type": data[n].type, **t} for n, t in zip(dynamic, traces, strict=True)]
-        frames.append(go.Frame(name=f"f{k}", data=typed, traces=dynamic,
-                               layout={"annotations": [_annotation(scene.readout[k])]}))
+        frames.append({"name": f"f{k}", "data": typed, "traces": dynamic,
+                       "layout": {"annotations": [_annotation(scene.readout[k])]}})
     duration = 1000.0 / scene.fps
     steps = [{"method": "animate", "label": f"{scene.t[k]:.2f}",
               "args": [[f"f{k}"], {"mode": "immediate", "frame": {"duration": 0, "redraw": True},
@@ -198,7 +211,7 @@ def replay_figure(result: Any, *, speed: float = 1.0, fps: float = 15.0,
                   "pad": {"t": 20}, "steps": steps,
                   "currentvalue": {"prefix": "t = ", "suffix": " s", "font": {"size": 13}}}],
     )
-    return go.Figure(data=data, layout=layout, frames=frames)
+    return {**go.Figure(data=data, layout=layout).to_dict(), "frames": frames}
 
 
 def write_html(result: Any, path: str | Path, *, speed: float = 1.0, fps: float = 15.0,
@@ -206,9 +219,11 @@ def write_html(result: Any, path: str | Path, *, speed: float = 1.0, fps: float 
     """Write the replay as one self-contained HTML file (plotly.js inline); returns the path."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig = replay_figure(result, speed=speed, fps=fps, max_frames=max_frames)
-    fig.write_html(str(path), include_plotlyjs=True, include_mathjax=False, full_html=True,
-                   auto_play=False, div_id=DIV_ID,
+    import plotly.io as pio
+
+    fig = replay_dict(result, speed=speed, fps=fps, max_frames=max_frames)
+    pio.write_html(fig, str(path), include_plotlyjs=True, include_mathjax=False,
+                   full_html=True, auto_play=False, div_id=DIV_ID, validate=False,
                    config={"displaylogo": False, "responsive": True,
                            "toImageButtonOptions": {"filename": "twinlift-replay"}})
     return path

@@ -1,0 +1,129 @@
+"""Scenario -> kernel arrays: the one place a scenario becomes the inputs of a time loop.
+
+:func:`compile_scenario` projects the initial state onto the manifold (E28), builds the time
+grid and samples the reference and the disturbances on it; :func:`initial_full_state` gives the
+(48,) state of the elastic / attitude-layer loop from it. Batches build their per-row arrays
+on top of the same projection.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+
+from twinlift.control.attitude import desired_attitude
+from twinlift.control.geometric import control_terms
+from twinlift.errors import InitialStateProjectedWarning
+from twinlift.layout import F_R_1, FULL_SIZE, INT_EULER, SPHERE_PAIRS, STATE_SIZE
+from twinlift.models.elastic import elastic_state_from_reduced
+from twinlift.models.reduced import solve_tensions
+from twinlift.reference import sample_reference
+from twinlift.scenario import Scenario
+
+
+def project_initial_state(x0: np.ndarray, warn: bool = True,
+                          stacklevel: int = 3) -> tuple[np.ndarray, dict[str, float]]:
+    """Normalise the unit vectors of a (24,) state and project each ω onto its tangent plane.
+
+    Returns the projected copy and the deviations that were removed: ``|q| − 1`` and ``ω·q̂``
+    for ``q_r, q_1, q_2``. Warns (:class:`InitialStateProjectedWarning`) when any exceeds 1e-12.
+    """
+    x = np.array(x0, dtype=float)
+    names = ("q_r", "q_1", "q_2")
+    omegas = ("omega_r", "omega_1", "omega_2")
+    removed: dict[str, float] = {}
+    for (iq, iw), qname, wname in zip(SPHERE_PAIRS, names, omegas, strict=True):
+        q = x[iq:iq + 3]
+        length = float(np.linalg.norm(q))
+        q_unit = q / length
+        normal = float(x[iw:iw + 3] @ q_unit)
+        removed[f"|{qname}| - 1"] = length - 1.0
+        removed[f"{wname}.{qname}"] = normal
+        x[iq:iq + 3] = q_unit
+        x[iw:iw + 3] -= normal * q_unit
+    off = {k: v for k, v in removed.items() if abs(v) > 1e-12}
+    if warn and off:
+        detail = ", ".join(f"{k} = {v:+.3g}" for k, v in off.items())
+        warnings.warn(f"initial state was off the manifold and has been projected: {detail}",
+                      InitialStateProjectedWarning, stacklevel=stacklevel)
+    return x, removed
+
+
+@dataclass(frozen=True)
+class Compiled:
+    """Kernel inputs shared by every model: projected initial state, grids, sampled signals."""
+
+    x0: np.ndarray  # (24,) projected reduced initial state
+    t: np.ndarray  # (n_steps+1,) s
+    ref_stride: int  # 1 (Euler) or 2 (RK4 stages need t + h/2)
+    xd: np.ndarray  # (m, 5, 3)
+    qd: np.ndarray  # (m, 5, 3)
+    dist: np.ndarray  # (m, 4, 3)
+    params: np.ndarray  # (6,) the plant's parameters
+    gains: np.ndarray  # (8,)
+    p_ctrl: np.ndarray  # (6,) the parameters the controller believes ([controller.params])
+
+    @property
+    def n_steps(self) -> int:
+        return self.t.size - 1
+
+    def reference_at_samples(self, n_samples: int) -> np.ndarray:
+        """(n_samples, 2, 3): x_d and q̃_r at the recorded samples."""
+        rows = slice(0, n_samples * self.ref_stride, self.ref_stride)
+        return np.stack([self.xd[rows, 0], self.qd[rows, 0]], axis=1)
+
+
+def compile_scenario(sc: Scenario, *, warn: bool = True) -> Compiled:
+    """The kernel inputs of a scenario: the one place a scenario becomes arrays.
+
+    Projects the initial state (warning once by how much, E28, unless ``warn`` is false),
+    builds the time grid and samples the reference and the disturbances on it (at half steps
+    too for the RK4 stages).
+    """
+    x0, _ = project_initial_state(sc.initial.to_array(), warn=warn, stacklevel=4)
+    solver = sc.solver
+    n_steps = solver.n_steps
+    t = np.arange(n_steps + 1) * solver.dt
+    # RK4 stages need the reference and the disturbances at t + h/2 too
+    ref_stride = 1 if solver.integrator_code == INT_EULER else 2
+    t_ref = np.arange(ref_stride * n_steps + 1) * (solver.dt / ref_stride)
+    xd, qd = sample_reference(sc.reference, t_ref)
+    return Compiled(x0, t, ref_stride, xd, qd, sc.disturbance.sample(t_ref),
+                    sc.params.to_array(), sc.gains.to_array(), sc.controller_params.to_array())
+
+
+def initial_full_state(sc: Scenario, prep: Compiled) -> np.ndarray:
+    """The (48,) initial state of the full loop from the projected reduced initial state.
+
+    Elastic cables start at their static stretch ``l_j = L_c + T_j/k`` — ``T_j`` the reduced
+    model's tension under the initial command, i.e. on the slow manifold of §2.2 — or
+    unstretched (``l_j = L_c``), with ``l̇_j = 0``. Quadrotors start aligned with their first
+    desired attitude ``R_jd(0)``, at rest (``Ω_j = 0``).
+    """
+    x0 = prep.x0
+    terms = control_terms(x0, prep.xd[0], prep.qd[0], prep.p_ctrl, prep.gains,
+                          sc.controller.feedforward_code)
+    X = np.zeros(FULL_SIZE)
+    if sc.model == "elastic":
+        k, _ = sc.cable.stiffness_and_damping(sc.params.m_Q)
+        L_c = sc.params.L_c
+        if sc.cable.start == "static":
+            T = solve_tensions(x0, terms.C1.u, terms.C2.u, prep.params)
+            if sc.cable.tension_only:  # a unilateral cable cannot start compressed
+                T = (max(T[0], 0.0), max(T[1], 0.0))
+            lengths = (L_c + T[0] / k, L_c + T[1] / k)
+        else:
+            lengths = (L_c, L_c)
+        X[:STATE_SIZE] = elastic_state_from_reduced(x0, lengths, (0.0, 0.0), prep.params)
+    else:
+        X[:STATE_SIZE] = x0
+    if sc.attitude.enabled:
+        b1d = np.array(sc.attitude.b1d) / np.linalg.norm(sc.attitude.b1d)
+        for j, u in ((1, terms.C1.u), (2, terms.C2.u)):
+            R = np.empty((3, 3))
+            desired_attitude(u, (b1d[0], b1d[1], b1d[2]), R)
+            start = F_R_1 + 12 * (j - 1)
+            X[start:start + 9] = R.ravel()
+    return X
