@@ -377,3 +377,9 @@ def test_cli_reproduce_disturb_perturbation_refuse_before_working(tmp_path, caps
     line = _err_line(capsys)
     assert "perturbation:" in line and "perturbation.json" in line and "--force" in line
     assert (tmp_path / "p" / "perturbation.json").read_text() == "{}"
+
+
+def test_a_batch_warns_about_the_step_size_like_simulate():
+    sc = tl.Scenario.preset("paper").replace({"solver.dt": 0.5, "solver.duration": 1.0})
+    with pytest.warns(StepSizeWarning, match=r"solver\.dt = 0\.5 s exceeds the stability"):
+        tl.simulate_batch(sc, initial_states=sc.initial.to_array()[None, :], progress=False)

@@ -134,3 +134,27 @@ def test_full_model_archive_round_trip(tmp_path):
                  "attitude_errors"):
         np.testing.assert_array_equal(getattr(back, name), getattr(res, name))
     np.testing.assert_array_equal(back.quad_positions, res.quad_positions)
+
+
+def test_reproduce_writes_both_presets_in_parallel_as_serially(tmp_path, capsys, monkeypatch):
+    """`twinlift reproduce` writes the two presets' files in worker processes; every file and
+    every archived array is what a serial write of the same runs gives."""
+    import twinlift.cli as cli
+
+    assert main(["reproduce", "--out", str(tmp_path / "parallel"), "--quiet"]) == 0
+    table = capsys.readouterr().out
+    assert "final errors at t = T" in table and "paper-physical" in table
+    serial_jobs = []  # the same runs written in this process (archives only: figures are slow)
+    monkeypatch.setattr(cli, "_write_runs", lambda jobs: serial_jobs.append(jobs) or [
+        cli._write_run(result, out, False) for result, out, _ in jobs])
+    assert main(["reproduce", "--out", str(tmp_path / "serial"), "--quiet"]) == 0
+    assert capsys.readouterr().out == table and len(serial_jobs) == 1
+    for preset in ("paper", "paper-physical"):
+        a, b = tmp_path / "parallel" / preset, tmp_path / "serial" / preset
+        assert {"run.h5", "summary.json", "figure2_errors.png", "figure2_errors.pdf",
+                "figure2_errors_log.png", "figure2_errors_log.pdf", "figure3_paths.png",
+                "figure3_paths.pdf", "tensions.png", "tensions.pdf"} == {p.name for p in a.iterdir()}
+        assert (a / "summary.json").read_text() == (b / "summary.json").read_text()
+        ra, rb = tl.load_result(a / "run.h5"), tl.load_result(b / "run.h5")
+        for name in ("t", "state", "inputs", "tensions", "error_array"):
+            np.testing.assert_array_equal(getattr(ra, name), getattr(rb, name))

@@ -76,6 +76,7 @@ from numba import njit, prange
 
 from twinlift.control.geometric import control_terms, error_norms_into
 from twinlift.engine.compile import project_initial_state
+from twinlift.stability import check_step
 from twinlift.errors import ScenarioError
 from twinlift.events import (
     EV_CABLE_FORCE_SINGULAR,
@@ -1338,6 +1339,7 @@ def simulate_batch(scenario, samples=None, *, seed: int | None = None, spec=None
                 window=problem.window, per_sample_disturbance=False)
         arrays = arrays_from_samples(problem, table)
     _warn_if_projected(problem)
+    check_step(scenario)  # the nominal closed loop's step-size estimate, as simulate() warns
     n = len(arrays)
     trace_rows = [] if traces is None else [int(r) for r in traces]
     for r in trace_rows:

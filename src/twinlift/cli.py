@@ -167,17 +167,23 @@ def _simulate_quietly(scenario, **overrides):
 def cmd_reproduce(args) -> int:
     from twinlift.scenario import Scenario
 
-    summaries = {}
+    presets = ("paper", "paper-physical")
     status = EXIT_OK
-    for preset in ("paper", "paper-physical"):
+    for preset in presets:
         refuse_overwrite("reproduce", args.out / preset, "run.h5", args.force)
-    for preset in ("paper", "paper-physical"):
-        scenario = Scenario.preset(preset)
-        result, notes = _simulate_quietly(scenario, progress=False if args.quiet else None)
+    results = {}
+    for preset in presets:
+        result, notes = _simulate_quietly(Scenario.preset(preset),
+                                          progress=False if args.quiet else None)
         if not args.quiet:
             for note in notes:
                 print(f"[{preset}] note: {note}")
-        summaries[preset] = _write_run(result, args.out / preset, figures=True)
+        results[preset] = result
+    # the runs take milliseconds; writing the figures (matplotlib) takes seconds per preset:
+    # one process per preset, as many at a time as there are cores
+    jobs = [(results[p], args.out / p, True) for p in presets]
+    summaries = dict(zip(presets, _write_runs(jobs), strict=True))
+    for preset, result in results.items():
         if not result.ok:
             print(f"[{preset}] {result.failure_message()}", file=sys.stderr)
             status = EXIT_FAILED_RUN
@@ -185,6 +191,31 @@ def cmd_reproduce(args) -> int:
     if not args.quiet:
         print(f"figures, run.h5 and summary.json in {args.out}/<preset>/")
     return status
+
+
+def _write_runs(jobs: list[tuple]) -> list[dict]:
+    """:func:`_write_run` of each ``(result, out, figures)``, in parallel processes when there
+    are several jobs and cores; the summaries in the order of ``jobs``.
+
+    Forked workers start at once but forking a process that runs other threads can deadlock the
+    child, so a process with more than one thread (tests calling ``main`` in-process after
+    parallel kernels, say) spawns fresh interpreters instead.
+    """
+    import multiprocessing
+    import os
+    from concurrent.futures import ProcessPoolExecutor
+
+    workers = min(len(jobs), os.cpu_count() or 1)
+    if workers < 2:
+        return [_write_run(*job) for job in jobs]
+    try:
+        single_threaded = len(os.listdir("/proc/self/task")) == 1
+    except OSError:
+        single_threaded = False
+    method = "fork" if single_threaded and "fork" in multiprocessing.get_all_start_methods() \
+        else "spawn"
+    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context(method)) as pool:
+        return list(pool.map(_write_run, *zip(*jobs, strict=True)))
 
 
 def _sigterm_as_ctrl_c(command):
