@@ -51,6 +51,7 @@ from twinlift.geometry import (
     axpy,
     column,
     cross,
+    dot,
     norm,
     retract_sphere_pair,
     scale,
@@ -271,8 +272,11 @@ def run_full_loop(k_start, k_stop, n_steps, X, carry, history, model, attitude_o
     ``attitudes`` (n, 2, 3, 3), ``body_rates`` (n, 2, 3) rad/s, ``attitude_error_norms`` (n, 2, 2)
     ``|e_R|`` and ``|e_Ω|``.
 
-    Integrators: ``euler`` and ``rk4-zoh`` hold the applied forces and moments over the step;
-    ``rk4`` re-evaluates the whole controller at every stage (``Ω_jd, Ω̇_jd`` from the sample).
+    Integrators: ``euler`` holds the applied forces and the moments over the step; ``rk4-zoh``
+    holds what a digital flight controller holds: without the attitude layer the thrust vectors
+    ``u_j``, with it the thrust magnitudes ``f_j`` and the body moments ``M_j`` (the applied
+    force ``f_j R_j e3`` turns with the body inside the step); ``rk4`` re-evaluates the whole
+    controller at every stage (``Ω_jd, Ω̇_jd`` from the sample). See ``docs/integrators.md``.
     Rotations advance in the embedding R^9 and are re-orthonormalised after the step.
     """
     xm = np.empty(STATE_SIZE)
@@ -280,6 +284,7 @@ def run_full_loop(k_start, k_stop, n_steps, X, carry, history, model, attitude_o
     R_d = np.zeros((2, 3, 3))
     forces = np.zeros((2, 3))
     moments = np.zeros((2, 3))
+    f_held = np.zeros(2)
     rates = np.zeros((2, 2, 3))
     slopes = np.empty((4, FULL_SIZE))
     stage = np.empty(FULL_SIZE)
@@ -407,6 +412,10 @@ def run_full_loop(k_start, k_stop, n_steps, X, carry, history, model, attitude_o
             for n in range(FULL_SIZE):
                 X_next[n] = X[n] + dt * slopes[0, n]
         else:
+            hold_thrust = method == INT_RK4_ZOH and attitude_on
+            if hold_thrust:  # a digital flight controller holds f_j and M_j, not f_j R_j e3
+                for j in range(2):
+                    f_held[j] = dot(vec(forces[j], 0), column(_rotation_slot(X, j + 1), 2))
             for s in range(1, 4):
                 h = dt if s == 3 else 0.5 * dt
                 i_stage = i_ref + (2 if s == 3 else 1)
@@ -415,6 +424,10 @@ def run_full_loop(k_start, k_stop, n_steps, X, carry, history, model, attitude_o
                 if method != INT_RK4_ZOH:
                     control(model, attitude_on, stage, xd[i_stage], qd[i_stage], p_ctrl, p_plant,
                             gains, ff_mode, att, J_Q, rates, xm, cables, R_d, forces, moments)
+                elif hold_thrust:  # the held thrust turns with the body inside the step
+                    for j in range(2):
+                        store(forces[j], 0, scale(f_held[j],
+                                                  column(_rotation_slot(stage, j + 1), 2)))
                 plant_rhs(model, attitude_on, stage, forces, moments, p_plant, k, c,
                           tension_only, dist[i_stage], J_Q, slopes[s])
             sixth = dt / 6.0
