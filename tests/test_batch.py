@@ -173,6 +173,15 @@ def test_per_sample_random_disturbances_match_the_kernel_with_the_same_values():
     # "shared" seeds: every sample sees the scenario's own realisation, as simulate draws it
     shared = batch.simulate_batch(sc, 2, spec=SweepSpec(disturbance={"seeds": "shared"}))
     _assert_same_as_simulate(shared.iloc[1], tl.simulate(sc))
+    # one realisation everywhere: simulate of a sample's scenario (its disturbance.seed
+    # written) draws the same values and reproduces the row bit for bit
+    for i in range(4):
+        one, notes = batch.sample_scenario(sc, table, i)
+        assert not notes and one.disturbance.seed == seeds[i]
+        _assert_same_as_simulate(table.iloc[i], tl.simulate(one))
+    np.testing.assert_array_equal(
+        sc.replace({"disturbance.seed": int(seeds[1])}).disturbance.sample(t)[:, 0],
+        batch.random_disturbance_samples(seeds[1], 4, 0, t, 0.05, 0.8))
 
 
 def test_results_do_not_depend_on_threads_blocks_or_the_serial_kernel():

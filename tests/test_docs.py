@@ -189,7 +189,7 @@ def line_matches(expected: str, actual: str) -> bool:
     m = pattern.fullmatch(" ".join(actual.split()))
     if not m:
         return False
-    for doc_number, printed in zip(numbers, m.groups()):
+    for doc_number, printed in zip(numbers, m.groups(), strict=False):
         tol = _tolerance(doc_number)
         if tol is None:
             if int(doc_number) != int(float(printed)) or not re.fullmatch(r"[-+]?\d+", printed):

@@ -35,9 +35,10 @@ are drawn from the stream of that key until ``|c| ≤ 1`` (uniform in the unit b
 transcendental functions, so the bits are the same on every machine), and the value is
 ``bound · c``. Nothing of size ``n_steps × N`` is stored, and the value depends only on
 (seed, channel, interval): not on the chunking, the thread or the worker.
-:func:`random_disturbance_samples` gives the same values as an array. With ``seeds = "shared"``
-(or without a ``disturbance.seed`` column) the scenario's own disturbance is used for every
-sample, exactly as :func:`twinlift.simulate` samples it.
+:func:`random_disturbance_samples` gives the same values as an array, and it is the realisation
+:func:`twinlift.simulate` draws for a scenario with that ``disturbance.seed``, so a sample's
+worst-case TOML (which carries its seed) replays it exactly. With ``seeds = "shared"`` (or
+without a ``disturbance.seed`` column) the scenario's own realisation is used for every sample.
 
 Metric definitions (columns)
 ----------------------------
@@ -75,8 +76,12 @@ import numpy as np
 from numba import njit, prange
 
 from twinlift.control.geometric import control_terms, error_norms_into
+from twinlift.disturbances import (
+    hold_interval,
+    random_ball_value,
+    random_disturbance_samples,  # noqa: F401  (re-exported for tests and users)
+)
 from twinlift.engine.compile import project_initial_state
-from twinlift.stability import check_step
 from twinlift.errors import ScenarioError
 from twinlift.events import (
     EV_CABLE_FORCE_SINGULAR,
@@ -108,7 +113,8 @@ from twinlift.layout import (
 from twinlift.metrics import error_magnitude, settling_update
 from twinlift.models.reduced import disturbance_terms, solve_tensions_disturbed
 from twinlift.models.reduced import quadrotor_separation as _quad_distance
-from twinlift.sampling import DISTURBANCE_CHANNELS, counter_key, counter_uniform
+from twinlift.sampling import DISTURBANCE_CHANNELS
+from twinlift.stability import check_step
 
 # --- float metrics per scenario: slots of the (N, METRIC_SIZE) output ----------------------
 M_FINAL = 0  # 8 error norms at the last recorded sample
@@ -138,55 +144,6 @@ METRIC_COLUMNS: tuple[str, ...] = (
     "u_peak.u2", "settling_time", "tolerance_time", "fatal_time", "fatal_value",
     "first_tension_negative_time", "status", "converged", "fatal_event", "fatal_index",
     "n_tension_negative", "n_events", "n_samples")
-
-
-# =============================================================================================
-# random disturbances from a counter-based hash
-# =============================================================================================
-
-_BALL_ATTEMPTS = 64  # P(64 rejections) = 0.48^64 ≈ 4e-21
-
-
-@njit(cache=True, nogil=True)
-def random_ball_value(seed, channel_seed, channel, interval, bound):
-    """Value (3-tuple, ``|·| ≤ bound``) of a random channel on one hold interval.
-
-    Uniform in the ball of radius ``bound``: rejection sampling of ``2U − 1`` in the cube from
-    the stream ``counter_key(seed, channel_seed, channel, interval)``.
-    """
-    key = counter_key(seed, channel_seed, channel, interval)
-    for attempt in range(_BALL_ATTEMPTS):
-        c0 = 2.0 * counter_uniform(key, 3 * attempt) - 1.0
-        c1 = 2.0 * counter_uniform(key, 3 * attempt + 1) - 1.0
-        c2 = 2.0 * counter_uniform(key, 3 * attempt + 2) - 1.0
-        if c0 * c0 + c1 * c1 + c2 * c2 <= 1.0:
-            return bound * c0, bound * c1, bound * c2
-    return 0.0, 0.0, 0.0
-
-
-@njit(cache=True, nogil=True)
-def _hold_interval(t, hold):
-    """Index of the hold interval of time t, as ``DisturbanceChannel.sample`` computes it."""
-    return np.int64(np.floor(t / hold + 1e-9))
-
-
-@njit(cache=True)
-def _random_samples_into(seed, channel_seed, channel, t, hold, bound, out):
-    for n in range(t.size):
-        v = random_ball_value(seed, channel_seed, channel, _hold_interval(t[n], hold), bound)
-        out[n, 0] = v[0]
-        out[n, 1] = v[1]
-        out[n, 2] = v[2]
-
-
-def random_disturbance_samples(seed: int, channel_seed: int, channel: int, t: np.ndarray,
-                               hold: float, bound: float) -> np.ndarray:
-    """The per-sample random channel at times ``t`` (n,), as the kernel computes it: (n, 3) N."""
-    t = np.ascontiguousarray(t, dtype=float)
-    out = np.empty((t.size, 3))
-    _random_samples_into(np.int64(seed), np.int64(channel_seed), np.int64(channel), t,
-                         float(hold), float(bound), out)
-    return out
 
 
 # =============================================================================================
@@ -252,7 +209,7 @@ def run_scenario(x, n_steps, dt, xd, qd, shared_dist, ref_stride, random_channel
                 for c in range(4):
                     if random_channel[c] != 0:
                         v = random_ball_value(sample_seed, channel_seed[c], c,
-                                              _hold_interval(t_row, hold[c]), bound[c])
+                                              hold_interval(t_row, hold[c]), bound[c])
                         dist_local[r, c, 0] = v[0]
                         dist_local[r, c, 1] = v[1]
                         dist_local[r, c, 2] = v[2]
@@ -1460,10 +1417,10 @@ def _warn_if_projected(problem: BatchProblem) -> None:
 def sample_scenario(scenario, samples, row: int):
     """The scenario of sample ``row`` (position) of a table, for :func:`twinlift.simulate`.
 
-    Returns ``(scenario, notes)``. ``notes`` is empty when ``simulate`` on the returned
-    scenario reproduces the sample exactly; otherwise it says why not (the disturbance is a
-    per-sample counter-based realisation). A plant-controller mismatch is written as
-    ``[controller.params]`` (every field, ``J_r`` explicit), so it replays exactly.
+    Returns ``(scenario, notes)``; ``notes`` would say why ``simulate`` of the returned scenario
+    does not reproduce the sample exactly, and is empty: a plant-controller mismatch is written
+    as ``[controller.params]`` (every field, ``J_r`` explicit) and a per-sample random
+    disturbance as ``disturbance.seed`` (``simulate`` draws the same counter-based realisation).
     """
     from twinlift.sampling import DISTURBANCE_CHANNELS as channels
 
@@ -1488,9 +1445,8 @@ def sample_scenario(scenario, samples, row: int):
             changes[column] = float(one[column].iloc[0])
     if "disturbance.seed" in one and any(
             getattr(scenario.disturbance, ch).kind == "random" for ch in channels):
-        notes.append(f"random disturbances use the per-sample counter-based realisation with "
-                     f"disturbance.seed = {int(one['disturbance.seed'].iloc[0])}; "
-                     f"twinlift run draws the scenario's own realisation instead")
+        # the per-sample realisation: simulate draws the same one from disturbance.seed
+        changes["disturbance.seed"] = int(one["disturbance.seed"].iloc[0])
     index = samples.index[row]
     changes["name"] = f"{scenario.name}-sample-{index}"
     changes["description"] = (f"sample {index} of a sweep of {scenario.name!r}"

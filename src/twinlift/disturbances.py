@@ -18,6 +18,7 @@ from __future__ import annotations
 from typing import Literal
 
 import numpy as np
+from numba import njit
 from pydantic import Field
 
 from twinlift.params import Direction, Frozen, NonNegativeReal, PositiveReal, Real
@@ -40,8 +41,15 @@ class DisturbanceChannel(Frozen):
     seed: int = Field(0, ge=0, le=2**63 - 1, strict=True,
                       description="random: seed (an integer in [0, 2^63 - 1], TOML's range)")
 
-    def sample(self, t: np.ndarray, channel: int = 0) -> np.ndarray:
-        """Values at times ``t`` (n,): (n, 3), each of norm ≤ ``bound``."""
+    def sample(self, t: np.ndarray, channel: int = 0, realisation: int = 0) -> np.ndarray:
+        """Values at times ``t`` (n,): (n, 3), each of norm ≤ ``bound``.
+
+        A ``random`` channel is uniform in the ball of radius ``bound``, one value per hold
+        interval, from the counter-based stream of ``(realisation, seed, channel, interval)``
+        (:func:`random_ball_value`): the value of an interval depends on nothing else, and it
+        is the value the batch kernel computes for a sample with ``disturbance.seed =
+        realisation``.
+        """
         t = np.asarray(t, dtype=float)
         out = np.zeros((t.size, 3))
         if self.kind == "none" or self.bound == 0.0:
@@ -52,16 +60,8 @@ class DisturbanceChannel(Frozen):
         elif self.kind == "sinusoidal":
             out[:] = self.bound * np.sin(self.frequency * t + self.phase)[:, None] * d
         else:
-            # uniform in the ball of radius `bound`, one value per hold interval (reproducible:
-            # the value of interval i depends only on the seed, the channel and i)
-            interval = np.floor(t / self.hold + 1e-9).astype(np.int64)
-            n_intervals = int(interval.max()) + 1 if t.size else 0
-            # two streams, so that the first k values never depend on how many are drawn
-            gauss = np.random.default_rng([self.seed, channel, 0]).normal(size=(n_intervals, 3))
-            radius = self.bound * np.random.default_rng([self.seed, channel, 1]).uniform(
-                size=n_intervals) ** (1.0 / 3.0)
-            values = gauss / np.linalg.norm(gauss, axis=1, keepdims=True) * radius[:, None]
-            out[:] = values[interval]
+            out[:] = random_disturbance_samples(realisation, self.seed, channel, t, self.hold,
+                                                self.bound)
         return out
 
 
@@ -72,6 +72,9 @@ class Disturbance(Frozen):
     rod_torque: DisturbanceChannel = DisturbanceChannel()
     cable_1: DisturbanceChannel = DisturbanceChannel()
     cable_2: DisturbanceChannel = DisturbanceChannel()
+    seed: int = Field(0, ge=0, le=2**63 - 1, strict=True,
+                      description="realisation of the random channels (a sweep draws one per "
+                                  "sample and writes it here in its worst cases)")
 
     @property
     def active(self) -> bool:
@@ -88,4 +91,83 @@ class Disturbance(Frozen):
         """All channels at times ``t``: (n, 4, 3) in the order of :data:`CHANNELS`."""
         t = np.asarray(t, dtype=float)
         return np.ascontiguousarray(
-            np.stack([getattr(self, c).sample(t, i) for i, c in enumerate(CHANNELS)], axis=1))
+            np.stack([getattr(self, c).sample(t, i, self.seed) for i, c in enumerate(CHANNELS)],
+                     axis=1))
+
+
+# ------------------------------------------------------------------------------------------------
+# counter-based random numbers (one definition, used here and inside the batch kernel)
+# ------------------------------------------------------------------------------------------------
+
+
+@njit(cache=True, nogil=True)
+def splitmix64(z):
+    """SplitMix64 finaliser of a ``uint64`` (Steele, Lea & Flood 2014): a bijective 64-bit mix."""
+    z = z + np.uint64(0x9E3779B97F4A7C15)
+    z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+    z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    return z ^ (z >> np.uint64(31))
+
+
+@njit(cache=True, nogil=True)
+def counter_key(a, b, c, d):
+    """A 64-bit key from four non-negative integers: nested SplitMix64 (order matters)."""
+    h = splitmix64(np.uint64(a))
+    h = splitmix64(h ^ np.uint64(b))
+    h = splitmix64(h ^ np.uint64(c))
+    return splitmix64(h ^ np.uint64(d))
+
+
+@njit(cache=True, nogil=True)
+def counter_uniform(key, k):
+    """The k-th uniform double in [0, 1) of the stream ``key`` (53 random bits)."""
+    return float(splitmix64(key ^ np.uint64(k)) >> np.uint64(11)) * (1.0 / 9007199254740992.0)
+
+
+# ------------------------------------------------------------------------------------------------
+# the one realisation of a random channel (simulate, batches and sweeps alike)
+# ------------------------------------------------------------------------------------------------
+
+_BALL_ATTEMPTS = 64  # P(64 rejections) = 0.48^64 ≈ 4e-21
+
+
+@njit(cache=True, nogil=True)
+def random_ball_value(seed, channel_seed, channel, interval, bound):
+    """Value (3-tuple, ``|·| ≤ bound``) of a random channel on one hold interval.
+
+    Uniform in the ball of radius ``bound``: rejection sampling of ``2U − 1`` in the cube from
+    the stream ``counter_key(seed, channel_seed, channel, interval)``.
+    """
+    key = counter_key(seed, channel_seed, channel, interval)
+    for attempt in range(_BALL_ATTEMPTS):
+        c0 = 2.0 * counter_uniform(key, 3 * attempt) - 1.0
+        c1 = 2.0 * counter_uniform(key, 3 * attempt + 1) - 1.0
+        c2 = 2.0 * counter_uniform(key, 3 * attempt + 2) - 1.0
+        if c0 * c0 + c1 * c1 + c2 * c2 <= 1.0:
+            return bound * c0, bound * c1, bound * c2
+    return 0.0, 0.0, 0.0
+
+
+@njit(cache=True, nogil=True)
+def hold_interval(t, hold):
+    """Index of the hold interval of time t, as ``DisturbanceChannel.sample`` computes it."""
+    return np.int64(np.floor(t / hold + 1e-9))
+
+
+@njit(cache=True)
+def _random_samples_into(seed, channel_seed, channel, t, hold, bound, out):
+    for n in range(t.size):
+        v = random_ball_value(seed, channel_seed, channel, hold_interval(t[n], hold), bound)
+        out[n, 0] = v[0]
+        out[n, 1] = v[1]
+        out[n, 2] = v[2]
+
+
+def random_disturbance_samples(seed: int, channel_seed: int, channel: int, t: np.ndarray,
+                               hold: float, bound: float) -> np.ndarray:
+    """The per-sample random channel at times ``t`` (n,), as the kernel computes it: (n, 3) N."""
+    t = np.ascontiguousarray(t, dtype=float)
+    out = np.empty((t.size, 3))
+    _random_samples_into(np.int64(seed), np.int64(channel_seed), np.int64(channel), t,
+                         float(hold), float(bound), out)
+    return out

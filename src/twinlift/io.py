@@ -36,7 +36,9 @@ from twinlift.events import Event
 from twinlift.layout import ERROR_NAMES, STATE_FIELDS
 
 FORMAT = "twinlift-run"
-FORMAT_VERSION = 1
+#: 2: random disturbance channels are the counter-based realisation of ``disturbance.seed``
+#: (version 1 drew them from NumPy generator streams); the layout is unchanged, so both load
+FORMAT_VERSION = 2
 
 STATE_UNITS = {"x_r": "m", "v_r": "m/s", "q_r": "1", "omega_r": "rad/s", "q_1": "1",
                "omega_1": "rad/s", "q_2": "1", "omega_2": "rad/s"}

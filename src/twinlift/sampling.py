@@ -69,6 +69,7 @@ import numpy as np
 from numba import njit
 from pydantic import Field, StrictBool, model_validator
 
+from twinlift.disturbances import counter_key, counter_uniform, splitmix64  # noqa: F401
 from twinlift.errors import ScenarioError
 from twinlift.layout import GAIN_FIELDS, PARAM_FIELDS
 from twinlift.params import Frozen, NonNegativeReal, PositiveReal, Real
@@ -268,35 +269,6 @@ def sweep_spec_of(scenario, spec: SweepSpec | None = None,
                             "or random disturbance: "
                             + NOTHING_VARIES.format(what="a perturbation"), field="sweep")
     return spec
-
-
-# ------------------------------------------------------------------------------------------------
-# counter-based random numbers (one definition, used here and inside the batch kernel)
-# ------------------------------------------------------------------------------------------------
-
-
-@njit(cache=True, nogil=True)
-def splitmix64(z):
-    """SplitMix64 finaliser of a ``uint64`` (Steele, Lea & Flood 2014): a bijective 64-bit mix."""
-    z = z + np.uint64(0x9E3779B97F4A7C15)
-    z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
-    z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
-    return z ^ (z >> np.uint64(31))
-
-
-@njit(cache=True, nogil=True)
-def counter_key(a, b, c, d):
-    """A 64-bit key from four non-negative integers: nested SplitMix64 (order matters)."""
-    h = splitmix64(np.uint64(a))
-    h = splitmix64(h ^ np.uint64(b))
-    h = splitmix64(h ^ np.uint64(c))
-    return splitmix64(h ^ np.uint64(d))
-
-
-@njit(cache=True, nogil=True)
-def counter_uniform(key, k):
-    """The k-th uniform double in [0, 1) of the stream ``key`` (53 random bits)."""
-    return float(splitmix64(key ^ np.uint64(k)) >> np.uint64(11)) * (1.0 / 9007199254740992.0)
 
 
 def sample_seed(seed: int, index: int) -> int:
