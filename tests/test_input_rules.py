@@ -383,3 +383,14 @@ def test_a_batch_warns_about_the_step_size_like_simulate():
     sc = tl.Scenario.preset("paper").replace({"solver.dt": 0.5, "solver.duration": 1.0})
     with pytest.warns(StepSizeWarning, match=r"solver\.dt = 0\.5 s exceeds the stability"):
         tl.simulate_batch(sc, initial_states=sc.initial.to_array()[None, :], progress=False)
+
+
+@pytest.mark.parametrize("method", ["euler", "rk4", "rk4-zoh"])
+def test_the_vectorised_scan_equals_the_scalar_spectral_radius(method):
+    from twinlift.stability import Mode, spectral_radii, spectral_radius
+
+    for mode in (Mode(("a",), 6.0, 5.0), Mode(("b",), 2.0, 0.5), Mode(("c",), 9e4, 3.0, False)):
+        h = np.logspace(-4, 1, 101) / mode.rate
+        scalar = np.array([spectral_radius(method, mode, x) for x in h])
+        np.testing.assert_allclose(spectral_radii(method, mode, h), scalar, rtol=1e-13,
+                                   atol=0.0)

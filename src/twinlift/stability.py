@@ -43,6 +43,7 @@ the errors grow; a step below it is necessary, not sufficient, for a good run.
 
 from __future__ import annotations
 
+import functools
 import math
 import warnings
 from dataclasses import dataclass
@@ -123,24 +124,41 @@ def spectral_radius(method: str, mode: Mode, h: float) -> float:
     return float(max(abs((trace + root) / 2.0), abs((trace - root) / 2.0)))
 
 
+def spectral_radii(method: str, mode: Mode, h: np.ndarray) -> np.ndarray:
+    """:func:`spectral_radius` at each step of ``h`` (n,), vectorised: (n,)."""
+    h = np.asarray(h, dtype=float)
+    if method == "euler":
+        return np.abs(1.0 + h[:, None] * mode.eigenvalues[None, :]).max(axis=1)
+    if method == "rk4" or (method == "rk4-zoh" and not mode.held):
+        return np.abs(rk4_polynomial(h[:, None] * mode.eigenvalues[None, :])).max(axis=1)
+    kq, kw = mode.k_q, mode.k_w  # the held map of step_matrix, by its trace and determinant
+    s00, s01, s10, s11 = 1.0 - 0.5 * h * h * kq, h - 0.5 * h * h * kw, -h * kq, 1.0 - h * kw
+    trace, det = s00 + s11, s00 * s11 - s01 * s10
+    root = np.sqrt((trace * trace - 4.0 * det).astype(complex))
+    return np.maximum(np.abs((trace + root) / 2.0), np.abs((trace - root) / 2.0))
+
+
+@functools.lru_cache(maxsize=4096)  # modes are frozen (hashable); runs repeat the same gains
 def mode_step_limit(method: str, mode: Mode) -> float:
-    """The largest stable step ``h`` (s) of one mode: the first ``h`` with ``ρ(S(h)) ≥ 1``."""
+    """The largest stable step ``h`` (s) of one mode: the first ``h`` with ``ρ(S(h)) ≥ 1``.
+
+    A log-spaced scan over five decades around ``1/|λ|`` brackets it and finer linear scans
+    refine the bracket to 1e-12 relative (all vectorised: a few hundred microseconds).
+    """
     scale = 1.0 / mode.rate
-    grid = scale * np.logspace(-3.0, 2.0, 2001)
-    unstable = [h for h in grid if spectral_radius(method, mode, h) >= 1.0]
-    if not unstable:
+    grid = scale * np.logspace(-3.0, 2.0, 501)
+    unstable = np.flatnonzero(spectral_radii(method, mode, grid) >= 1.0)
+    if unstable.size == 0:
         return math.inf
-    hi = unstable[0]
-    if hi == grid[0]:  # unstable at any resolvable step (e.g. euler on an undamped mode)
+    if unstable[0] == 0:  # unstable at any resolvable step (e.g. euler on an undamped mode)
         return 0.0
-    lo = grid[int(np.searchsorted(grid, hi)) - 1]
-    while hi - lo > 1e-12 * hi:
-        mid = 0.5 * (lo + hi)
-        if spectral_radius(method, mode, mid) >= 1.0:
-            hi = mid
-        else:
-            lo = mid
-    return lo
+    hi = grid[unstable[0]]
+    lo = grid[unstable[0] - 1]
+    while hi - lo > 1e-12 * hi:  # refine the bracket 100-fold per pass (about six passes)
+        fine = np.linspace(lo, hi, 101)
+        k = int(np.flatnonzero(spectral_radii(method, mode, fine) >= 1.0)[0])
+        lo, hi = fine[k - 1], fine[k]
+    return float(lo)
 
 
 def closed_loop_modes(scenario) -> list[Mode]:
