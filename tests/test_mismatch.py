@@ -2,8 +2,8 @@
 
 A field not given is the plant's; ``J_r`` follows the merged ``m_r, L_r`` by the rule unless
 given. Without a real difference the run is bit-identical to one without the table; with one,
-the controller's gravity feed-forward is wrong and a hovering rod settles off the setpoint on the
-side the mismatch predicts.
+the controller's gravity feed-forward is wrong and a hovering rod settles off the setpoint by
+the amount its model predicts (to 1e-9).
 """
 
 from __future__ import annotations
@@ -73,18 +73,21 @@ def test_the_plants_own_values_change_no_bit(preset):
 
 
 @pytest.mark.parametrize("model", ["reduced", "elastic"])
-@pytest.mark.parametrize(("believed", "side"), [(0.3, -1.0), (0.8, +1.0)])
-def test_a_wrong_rod_mass_leaves_the_hover_off_on_the_predicted_side(model, believed, side):
-    """The controller's feed-forward carries the weight it believes: a lighter rod in its model
-    (0.3 kg for the plant's 0.5) gives too little thrust and the rod settles below the setpoint;
-    a heavier one, above. The rod's attitude and the horizontal position stay on target."""
+@pytest.mark.parametrize("believed", [0.3, 0.8])
+def test_a_wrong_rod_mass_leaves_the_hover_off_by_the_predicted_amount(model, believed):
+    """At rest the controller commands the vertical force its model needs,
+    (2 m_Q + m_r,c)(g − k_x e_z), and the plant holds its true weight (2 m_Q + m_r) g, so
+    the rod settles at e_z = g (m_r,c − m_r) / (k_x (2 m_Q + m_r,c)): below the setpoint for a
+    lighter rod in the controller's model, above for a heavier one. The horizontal position
+    and the rod's attitude stay on target."""
     changes = {"solver.integrator": "rk4", "solver.dt": 1e-3} if model == "elastic" else {}
     nominal = tl.simulate(_hover(model, **changes), progress=False)
-    res = tl.simulate(_hover(model, **changes, **{"controller.params": {"m_r": believed}}),
-                      progress=False)
+    sc = _hover(model, **changes, **{"controller.params": {"m_r": believed}})
+    res = tl.simulate(sc, progress=False)
     assert nominal.ok and res.ok
-    z_offset = res.states["x_r"][-1, 2] - 1.0
-    assert abs(nominal.states["x_r"][-1, 2] - 1.0) < 1e-6
-    assert side * z_offset > 1e-3, z_offset  # settled on the predicted side, clearly
-    assert np.abs(res.states["x_r"][-1, :2]).max() < 1e-6
-    assert np.abs(np.diff(res.states["x_r"][-200:, 2])).max() < 1e-7  # settled
+    p, k_x = sc.params, sc.gains.k_x
+    predicted = p.g * (believed - p.m_r) / (k_x * (2.0 * p.m_Q + believed))
+    assert abs(nominal.states["x_r"][-1, 2] - 1.0) < 1e-9
+    assert res.states["x_r"][-1, 2] - 1.0 == pytest.approx(predicted, rel=1e-9)
+    assert np.abs(res.states["x_r"][-1, :2]).max() < 1e-9
+    assert res.errors["e_qr"][-1] < 1e-9
