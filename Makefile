@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test test-stress bench bench-full lint clean
+.PHONY: demo test test-stress bench bench-full bench-ab lint clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -44,6 +44,11 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_simulate.py
 	$(BIN)/python benchmarks/bench_batch.py --quick
 	$(BIN)/python benchmarks/bench_startup.py
+
+# old commit against the working tree, interleaved (make bench-ab BASE=<rev>, default HEAD~1)
+BASE ?= HEAD~1
+bench-ab: $(STAMP)
+	$(BIN)/python benchmarks/bench_ab.py --base $(BASE)
 
 bench-full: $(STAMP)
 	$(BIN)/python benchmarks/bench_simulate.py
