@@ -152,9 +152,12 @@ def flops_per_step() -> dict:
     from twinlift import metrics
     from twinlift.control.geometric import control_terms, error_norms_into
     from twinlift.engine.compile import project_initial_state
-    from twinlift.integrators import closed_loop_step
-    from twinlift.layout import INT_EULER
-    from twinlift.models.reduced import disturbance_terms, solve_tensions_disturbed
+    from twinlift.engine.plants import reduced_retract
+    from twinlift.models.reduced import (
+        disturbance_terms,
+        reduced_rhs_given_tensions,
+        solve_tensions_disturbed,
+    )
     from twinlift.reference import sample_reference
 
     sc = tl.Scenario.preset("paper")
@@ -172,15 +175,15 @@ def flops_per_step() -> dict:
     f_errors = counting_version(error_norms_into, cache)
     f_dist = counting_version(disturbance_terms, cache)
     f_tension = counting_version(solve_tensions_disturbed, cache)
-    f_step = counting_version(closed_loop_step, cache)
+    f_rhs = counting_version(reduced_rhs_given_tensions, cache)
+    f_retract = counting_version(reduced_retract, cache)
     f_magnitude = counting_version(metrics.error_magnitude, cache)
     p = counted(sc.params.to_array())
     g = counted(sc.gains.to_array())
     xc, xdc, qdc = counted(x), counted(xd), counted(qd)
     dist = counted(np.zeros((2, 4, 3)))
     err = np.empty(8, dtype=object)
-    work = np.empty((5, 24), dtype=object)
-    x_next = np.empty(24, dtype=object)
+    slope = np.empty(24, dtype=object)
     for k in COUNTS:
         COUNTS[k] = 0
     stages = {}
@@ -196,9 +199,12 @@ def flops_per_step() -> dict:
     T_1, T_2 = stage("tension solve", lambda: f_tension(xc, terms.C1.u, terms.C2.u, p, force,
                                                           torque))
     stage("error norms", lambda: f_errors(terms, err))
-    stage("plant + Euler + retraction", lambda: f_step(
-        INT_EULER, xc, 0, CountingFloat(sc.solver.dt), xdc, qdc, dist, p, p, g, 0, terms.C1.u,
-        terms.C2.u, T_1, T_2, work, x_next))
+    def euler_step():  # the reduced plant's slope, x + dt f(x), the retraction (engine/loop.py)
+        f_rhs(xc, terms.C1.u, terms.C2.u, T_1, T_2, p, dist[0], slope)
+        x_next = xc + CountingFloat(sc.solver.dt) * slope
+        f_retract(None, x_next)
+
+    stage("plant + Euler + retraction", euler_step)
     stage("batch metrics (|z|, thrust norms, ~40 compares)",
           lambda: (f_magnitude(err), np.sqrt(sum(float(v) ** 2 for v in terms.C1.u))))
     total = dict(COUNTS)

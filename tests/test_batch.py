@@ -17,7 +17,7 @@ import pytest
 
 import twinlift as tl
 from twinlift import batch, metrics
-from twinlift.layout import ERROR_NAMES, INT_EULER, P_M_R, STATE_SIZE
+from twinlift.layout import ERROR_NAMES, P_M_R, STATE_SIZE
 from twinlift.sampling import (
     InitialVariations,
     ParamPerturbation,
@@ -100,23 +100,24 @@ def test_stopped_runs_report_the_same_event_as_simulate():
 
 
 def _kernel_series(sc, x0, p_ctrl, p_plant, gains, dist):
-    """The time series of simulate's own kernel with separate controller and plant params."""
-    from twinlift.events import MAX_EVENTS
-    from twinlift.simulate import CARRY_SIZE, run_closed_loop
+    """The time series of simulate's own loop (series recorder) with separate controller and
+    plant params."""
+    from twinlift.engine.compile import compile_scenario, shared_signals
+    from twinlift.engine.loop import run_loop
+    from twinlift.engine.plants import REDUCED, new_workspace
+    from twinlift.engine.record import new_carry, record_series
+    from twinlift.engine.series import series_arrays
+    from twinlift.events import new_event_arrays
 
-    solver = sc.solver
-    n = solver.n_steps
-    t_ref = np.arange(n + 1) * solver.dt
-    xd, qd = tl.reference.sample_reference(sc.reference, t_ref)
-    states = np.empty((n + 1, STATE_SIZE))
-    inputs = np.empty((n + 1, 2, 3))
-    tensions = np.empty((n + 1, 2))
-    errors = np.empty((n + 1, 8))
-    ev = [np.zeros(MAX_EVENTS, dtype=np.int64) for _ in range(3)] + [np.zeros(MAX_EVENTS)]
-    k, _ = run_closed_loop(0, n + 1, n, x0.copy(), np.zeros(CARRY_SIZE), solver.dt, xd, qd, dist,
-                           1, p_ctrl, p_plant, gains, sc.controller.feedforward_code, INT_EULER,
-                           sc.controller.min_cable_force, solver.divergence_limit,
-                           solver.min_separation, states, inputs, tensions, errors, *ev)
+    prep = compile_scenario(sc, warn=False)
+    n = sc.solver.n_steps
+    model = prep.model._replace(p_plant=p_plant, p_ctrl=p_ctrl, gains=gains)
+    sig = shared_signals(prep.xd, prep.qd, np.ascontiguousarray(dist), prep.ref_stride)
+    out = series_arrays(model, n + 1)
+    k, _ = run_loop(REDUCED, record_series, model, prep.options, sig, x0.copy(), 0, n + 1,
+                    new_workspace(STATE_SIZE, np.zeros((0, STATE_SIZE))), out, new_carry(),
+                    new_event_arrays())
+    states, _, inputs, _, tensions, errors = out[:6]
     return inputs[:k], tensions[:k], errors[:k]
 
 
@@ -305,8 +306,8 @@ def test_bad_samples_are_reported():
     with pytest.raises(tl.ScenarioError, match="only a random channel"):
         draw_samples(SweepSpec(disturbance={"rod_force": {"distribution": "uniform", "low": 0,
                                                           "high": 1}}), 3, scenario=sc)
-    with pytest.raises(tl.ScenarioError, match="model"):
-        batch.simulate_batch(sc.replace({"model": "elastic"}))
+    with pytest.raises(tl.ScenarioError, match="solver.integrator = 'radau'.*fixed-step"):
+        batch.simulate_batch(sc.replace({"solver.integrator": "radau"}))
 
 
 @pytest.mark.parametrize("bad, field", [

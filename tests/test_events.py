@@ -23,7 +23,7 @@ from twinlift.events import MAX_EVENTS
 from twinlift.layout import ERROR_NAMES
 from twinlift.reference import sample_reference
 
-sim = importlib.import_module("twinlift.simulate")  # the package re-exports the function
+series = importlib.import_module("twinlift.engine.series")  # where simulate gets its buffers
 
 
 @pytest.fixture(autouse=True)
@@ -279,14 +279,14 @@ def test_the_small_buffer_case_has_events_before_its_stop():
 
 
 def test_the_fatal_event_survives_a_full_event_buffer(monkeypatch):
-    real = sim.new_event_arrays
+    real = series.new_event_arrays
     calls = []
 
     def two_slots():  # a buffer of MAX_EVENTS = 2: full after the two tension events
         calls.append(1)
         return tuple(np.ascontiguousarray(a[:2]) for a in real())
 
-    monkeypatch.setattr(sim, "new_event_arrays", two_slots)
+    monkeypatch.setattr(series, "new_event_arrays", two_slots)
     res = tl.simulate(hover(**EARLY_EVENTS))
     assert calls, "simulate no longer takes its buffers from new_event_arrays: update this test"
     assert res.status == "stopped"

@@ -1,4 +1,4 @@
-"""The full closed loop (``twinlift.full_loop``): elastic cables, slack, the attitude layer.
+"""The full closed loop (the full plant of ``twinlift.engine.plants``): elastic cables, slack, the attitude layer.
 
 The kernel-level invariants of the elastic plant (energy along RK4 runs, momenta, the unilateral
 spring) are in ``test_vectors_elastic_attitude.py``; here:
@@ -8,7 +8,7 @@ spring) are in ``test_vectors_elastic_attitude.py``; here:
 * the elastic model against an independent formulation, the implicit minimal-coordinate form
   of ``docs/equations.md`` §2.1, solved with NumPy at random states;
 * the power balance ``dE/dt = −c Σ l̇_j² + Σ (applied force)·v_Qj + Σ M_j·Ω_j (+ disturbance
-  power)`` as an exact identity of ``full_loop.plant_rhs`` at random states (no integration), for
+  power)`` as an exact identity of ``engine.plants.plant_rhs`` at random states (no integration), for
   both plants and with the attitude layer;
 * tension-only cables: a drop test with slack events and no pushing cable; bit-identical results
   with the bilateral model when the cables stay taut;
@@ -32,7 +32,8 @@ import pytest
 import twinlift as tl
 from conftest import random_params, random_state
 from twinlift.cli import main
-from twinlift.full_loop import plant_rhs
+from twinlift.engine.plants import plant_rhs
+from twinlift.engine.structs import Model
 from twinlift.layout import (
     E_Q_R,
     E_V_Q1,
@@ -236,7 +237,7 @@ def test_elastic_model_agrees_with_minimal_form(seed):
 
 
 # ---------------------------------------------------------------------------------------------
-# power balance of full_loop.plant_rhs (exact identity at random states)
+# power balance of engine.plants.plant_rhs (exact identity at random states)
 # ---------------------------------------------------------------------------------------------
 
 
@@ -326,7 +327,8 @@ def test_power_balance_of_plant_rhs(seed, model, case):
     if case == "disturbed":
         dist = rng.normal(scale=2.0, size=(4, 3))
     dX = np.empty(FULL_SIZE)
-    plant_rhs(model, True, X, forces, moments, params, k, c, False, dist, J_Q, dX)
+    plant_rhs(Model(model, True, False, params, params, np.ones(8), 0, k, c, np.zeros(8), J_Q), X,
+              forces, moments, dist, dX)
     dE, damping, v_Q = _power_terms(model, X, dX, params, k, c, J_Q)
     if model == MODEL_REDUCED:
         damping = 0.0  # inextensible cables: no damping work

@@ -22,7 +22,10 @@ import pytest
 
 from conftest import E3, random_params, random_state, random_tangent, unit, vector_error
 from twinlift import layout as L
-from twinlift.integrators import closed_loop_step
+from twinlift.engine.compile import shared_signals
+from twinlift.engine.loop import advance_for
+from twinlift.engine.plants import REDUCED, new_workspace
+from twinlift.engine.structs import Model, Options, Sample
 from twinlift.models.reduced import (
     accelerations,
     quadrotor_positions,
@@ -306,14 +309,18 @@ def test_hover_stays_put_over_a_long_open_loop_run(method):
     qd = np.zeros((3, 5, 3))
     qd[:, 0] = x0[L.Q_R:L.Q_R + 3]
     no_disturbance = np.zeros((3, 4, 3))
-    work = np.empty((5, L.STATE_SIZE))
-    x, x_next = x0.copy(), np.empty(L.STATE_SIZE)
+    ws = new_workspace(L.STATE_SIZE, np.zeros((0, L.STATE_SIZE)))
+    model = Model(L.MODEL_REDUCED, False, False, p, p, gains, L.FF_EXACT, 0.0, 0.0,
+                  np.zeros(L.ATT_SIZE), np.eye(3))
+    opts = Options(method, 0.002, 10_000, 0.0, np.inf, 0.0)
+    sig = shared_signals(ref, qd, no_disturbance, 1)
+    x = x0.copy()
     deviation = 0.0
     for _ in range(10_000):
         T_1, T_2 = solve_tensions(x, u, u, p)
-        closed_loop_step(method, x, 0, 0.002, ref, qd, no_disturbance, p, p, gains, L.FF_EXACT, u,
-                         u, T_1, T_2, work, x_next)
-        x[:] = x_next
+        held = Sample(1.0, 1.0, tuple(u), tuple(u), T_1, T_2, 0, 0, 0.0)
+        advance_for(REDUCED)(model, opts, sig, x, 0, 0, no_disturbance, 0, ws, held)
+        x[:] = ws.X_next
         deviation = max(deviation, np.abs(x - x0).max())
     assert deviation <= 1e-12
     assert unit(x[L.Q_R:L.Q_R + 3]) @ x0[L.Q_R:L.Q_R + 3] >= 1.0 - 1e-15

@@ -51,7 +51,9 @@ def test_keyboard_interrupt_keeps_the_samples_computed():
 
 
 def test_interrupted_simulation_returns_partial_result(monkeypatch):
-    real = sim.run_closed_loop
+    from twinlift.engine import series
+
+    real = series.run_loop
     calls = {"n": 0}
 
     def interrupt_on_second_chunk(*args):
@@ -61,7 +63,7 @@ def test_interrupted_simulation_returns_partial_result(monkeypatch):
         return real(*args)
 
     monkeypatch.setattr(driver, "CHUNK", 50)
-    monkeypatch.setattr(sim, "run_closed_loop", interrupt_on_second_chunk)
+    monkeypatch.setattr(series, "run_loop", interrupt_on_second_chunk)
     res = tl.simulate(_short())
     assert res.status == "interrupted" and not res.ok and res.t.size == 50
     assert np.isfinite(res.state).all()

@@ -75,13 +75,43 @@ import numba
 import numpy as np
 from numba import njit, prange
 
-from twinlift.control.geometric import control_terms, error_norms_into
+from twinlift.control.geometric import control_terms
 from twinlift.disturbances import (
-    hold_interval,
-    random_ball_value,
     random_disturbance_samples,  # noqa: F401  (re-exported for tests and users)
 )
-from twinlift.engine.compile import project_initial_state
+from twinlift.engine.compile import (
+    Compiled,
+    compile_scenario,
+    initial_full_state,
+    project_initial_state,
+)
+from twinlift.engine.loop import run_rows
+from twinlift.engine.plants import REDUCED
+
+# metric slots of the (N, METRIC_SIZE) and (N, IMETRIC_SIZE) outputs (engine/record.py)
+from twinlift.engine.record import (  # noqa: E402
+    I_FATAL_CODE,
+    I_FATAL_INDEX,
+    I_N_EVENTS,
+    I_N_NEGATIVE,
+    I_N_SAMPLES,
+    I_STATUS,
+    IMETRIC_SIZE,
+    M_FATAL_TIME,
+    M_FATAL_VALUE,
+    M_FINAL,
+    M_FIRST_NEGATIVE,
+    M_MAX,
+    M_MEAN,
+    M_SETTLING,
+    M_TENSION_MIN,
+    M_THRUST_PEAK,
+    M_TOLERANCE_TIME,
+    METRIC_SIZE,
+    write_metrics,
+)
+from twinlift.engine.series import plant_of
+from twinlift.engine.structs import Signals
 from twinlift.errors import ScenarioError
 from twinlift.events import (
     EV_CABLE_FORCE_SINGULAR,
@@ -92,8 +122,6 @@ from twinlift.events import (
     STATUS_COMPLETED,
     STATUS_STOPPED,
 )
-from twinlift.guards import all_finite as _all_finite  # the very checks simulate() makes
-from twinlift.integrators import closed_loop_step
 from twinlift.layout import (
     ERROR_NAMES,
     ERROR_SIZE,
@@ -116,27 +144,6 @@ from twinlift.models.reduced import quadrotor_separation as _quad_distance
 from twinlift.sampling import DISTURBANCE_CHANNELS
 from twinlift.stability import check_step
 
-# --- float metrics per scenario: slots of the (N, METRIC_SIZE) output ----------------------
-M_FINAL = 0  # 8 error norms at the last recorded sample
-M_MAX = 8  # 8 maxima
-M_MEAN = 16  # 8 means over the recorded samples
-M_TENSION_MIN = 24  # T_1, T_2 minima (N)
-M_THRUST_PEAK = 26  # |u_1|, |u_2| maxima (N)
-M_SETTLING = 28  # s, NaN if never
-M_TOLERANCE_TIME = 29  # s, NaN if never
-M_FATAL_TIME = 30  # s, NaN if none
-M_FATAL_VALUE = 31
-M_FIRST_NEGATIVE = 32  # s, NaN if none
-METRIC_SIZE = 33
-# --- integer metrics: slots of the (N, IMETRIC_SIZE) output ---------------------------------
-I_STATUS = 0
-I_N_SAMPLES = 1
-I_FATAL_CODE = 2  # 0: none
-I_FATAL_INDEX = 3
-I_N_NEGATIVE = 4  # onsets of T_j < 0
-I_N_EVENTS = 5  # all events, as simulate() would record them
-IMETRIC_SIZE = 6
-
 #: columns of the metrics table, in order
 METRIC_COLUMNS: tuple[str, ...] = (
     *(f"final.{e}" for e in ERROR_NAMES), *(f"max.{e}" for e in ERROR_NAMES),
@@ -144,269 +151,6 @@ METRIC_COLUMNS: tuple[str, ...] = (
     "u_peak.u2", "settling_time", "tolerance_time", "fatal_time", "fatal_value",
     "first_tension_negative_time", "status", "converged", "fatal_event", "fatal_index",
     "n_tension_negative", "n_events", "n_samples")
-
-
-# =============================================================================================
-# the kernel
-# =============================================================================================
-
-
-@njit(cache=True, nogil=True)
-def run_scenario(x, n_steps, dt, xd, qd, shared_dist, ref_stride, random_channel, hold,
-                 channel_seed, sample_seed, bound, p_ctrl, p_plant, gains, ff_mode, method,
-                 min_cable_force, divergence_limit, min_separation, settle_fraction, tolerance,
-                 trace_every, trace_state, trace_errors, trace_tensions, trace_thrust, metrics,
-                 imetrics):
-    """Run one scenario from ``x`` (24,, stepped in place) and write its metrics.
-
-    The loop is that of :func:`twinlift.simulate.run_closed_loop`, statement for statement,
-    with the recording replaced by running metrics. ``shared_dist`` (m, 4, 3) holds the shared
-    disturbance on the reference grid; channels with ``random_channel[c] != 0`` are instead drawn
-    from the counter-based hash with ``sample_seed``, ``channel_seed[c]``, ``hold[c]`` and
-    ``bound[c]``. Traces (``trace_every > 0``): every ``trace_every``-th sample into the
-    ``trace_*`` arrays (rows beyond the run are left as given). ``metrics`` (METRIC_SIZE,),
-    ``imetrics`` (IMETRIC_SIZE,) out.
-    """
-    x_next = np.empty(STATE_SIZE)
-    work = np.empty((5, STATE_SIZE))
-    err = np.empty(ERROR_SIZE)
-    dist_local = np.empty((3, 4, 3))
-    any_random = False
-    for c in range(4):
-        if random_channel[c] != 0:
-            any_random = True
-    t_ref_step = dt / ref_stride
-
-    final = np.full(ERROR_SIZE, np.nan)
-    err_max = np.full(ERROR_SIZE, -np.inf)
-    err_sum = np.zeros(ERROR_SIZE)
-    tension_min_1 = np.inf
-    tension_min_2 = np.inf
-    thrust_peak_1 = -np.inf
-    thrust_peak_2 = -np.inf
-    z_max = 0.0
-    last_above = -1
-    last_above_tol = -1
-    n_events = 0
-    n_negative = 0
-    first_negative = np.nan
-    fatal_code = 0
-    fatal_index = 0
-    fatal_step = -1
-    fatal_value = np.nan
-    slack_1 = False
-    slack_2 = False
-    status = STATUS_COMPLETED
-    k_next = 0
-    for k in range(n_steps + 1):
-        i_ref = k * ref_stride
-        xd_k = xd[i_ref:]
-        qd_k = qd[i_ref:]
-        if any_random:
-            rows = 1 if (ref_stride == 1 or k == n_steps) else 3
-            for r in range(rows):
-                t_row = np.float64(i_ref + r) * t_ref_step
-                for c in range(4):
-                    if random_channel[c] != 0:
-                        v = random_ball_value(sample_seed, channel_seed[c], c,
-                                              hold_interval(t_row, hold[c]), bound[c])
-                        dist_local[r, c, 0] = v[0]
-                        dist_local[r, c, 1] = v[1]
-                        dist_local[r, c, 2] = v[2]
-                    else:
-                        for e in range(3):
-                            dist_local[r, c, e] = shared_dist[i_ref + r, c, e]
-            dist_k = dist_local
-        else:
-            dist_k = shared_dist[i_ref:]
-
-        terms = control_terms(x, xd_k[0], qd_k[0], p_ctrl, gains, ff_mode)
-        n_1 = terms.C1.n
-        n_2 = terms.C2.n
-        if not (n_1 >= min_cable_force and n_2 >= min_cable_force):  # also catches NaN
-            j, n_j = (1, n_1) if not n_1 >= min_cable_force else (2, n_2)
-            fatal_code, fatal_step, fatal_index, fatal_value = EV_CABLE_FORCE_SINGULAR, k, j, n_j
-            n_events += 1
-            status = STATUS_STOPPED
-            break
-        u_1 = terms.C1.u
-        u_2 = terms.C2.u
-        force_r, torque_r, _, _ = disturbance_terms(x, dist_k[0])
-        T_1, T_2 = solve_tensions_disturbed(x, u_1, u_2, p_plant, force_r, torque_r)
-        error_norms_into(terms, err)
-        bad = -1
-        if not (np.isfinite(u_1[0]) and np.isfinite(u_1[1]) and np.isfinite(u_1[2])
-                and np.isfinite(u_2[0]) and np.isfinite(u_2[1]) and np.isfinite(u_2[2])):
-            bad = 1
-        elif not (np.isfinite(T_1) and np.isfinite(T_2)):
-            bad = 2
-        elif not _all_finite(err):
-            bad = 3
-        if bad >= 0:
-            fatal_code, fatal_step, fatal_index, fatal_value = EV_NON_FINITE, k, bad, np.nan
-            n_events += 1
-            status = STATUS_STOPPED
-            break
-
-        # ---- the sample is recorded: update the running metrics --------------------------
-        for i in range(ERROR_SIZE):
-            e = err[i]
-            final[i] = e
-            if e > err_max[i]:
-                err_max[i] = e
-            err_sum[i] += e
-        if T_1 < tension_min_1:
-            tension_min_1 = T_1
-        if T_2 < tension_min_2:
-            tension_min_2 = T_2
-        thrust_1 = np.sqrt(u_1[0] * u_1[0] + u_1[1] * u_1[1] + u_1[2] * u_1[2])
-        thrust_2 = np.sqrt(u_2[0] * u_2[0] + u_2[1] * u_2[1] + u_2[2] * u_2[2])
-        if thrust_1 > thrust_peak_1:
-            thrust_peak_1 = thrust_1
-        if thrust_2 > thrust_peak_2:
-            thrust_peak_2 = thrust_2
-        z_max, last_above = settling_update(error_magnitude(err), k, z_max, last_above,
-                                            settle_fraction)
-        if trace_every > 0 and k % trace_every == 0:
-            row = k // trace_every
-            for n in range(STATE_SIZE):
-                trace_state[row, n] = x[n]
-            for i in range(ERROR_SIZE):
-                trace_errors[row, i] = err[i]
-            trace_tensions[row, 0] = T_1
-            trace_tensions[row, 1] = T_2
-            trace_thrust[row, 0] = thrust_1
-            trace_thrust[row, 1] = thrust_2
-        k_next = k + 1
-
-        if (T_1 < 0.0) != slack_1:
-            slack_1 = T_1 < 0.0
-            n_events += 1
-            if slack_1:
-                n_negative += 1
-                if n_negative == 1:
-                    first_negative = np.float64(k) * dt
-        if (T_2 < 0.0) != slack_2:
-            slack_2 = T_2 < 0.0
-            n_events += 1
-            if slack_2:
-                n_negative += 1
-                if n_negative == 1:
-                    first_negative = np.float64(k) * dt
-
-        worst = 0
-        for i in range(ERROR_SIZE):
-            if err[i] > err[worst]:
-                worst = i
-        if err[worst] > tolerance:
-            last_above_tol = k
-        if err[worst] > divergence_limit:
-            fatal_code, fatal_step, fatal_index, fatal_value = EV_DIVERGED, k, worst, err[worst]
-            n_events += 1
-            status = STATUS_STOPPED
-            break
-        if min_separation > 0.0:
-            separation = _quad_distance(x, p_plant)
-            if separation < min_separation:
-                fatal_code, fatal_step, fatal_index, fatal_value = EV_TOO_CLOSE, k, 0, separation
-                n_events += 1
-                status = STATUS_STOPPED
-                break
-        if k == n_steps:
-            break
-
-        closed_loop_step(method, x, 0, dt, xd_k, qd_k, dist_k, p_ctrl, p_plant, gains, ff_mode,
-                         u_1, u_2, T_1, T_2, work, x_next)
-        if not _all_finite(x_next):
-            fatal_code, fatal_step, fatal_index, fatal_value = EV_NON_FINITE, k + 1, 0, np.nan
-            n_events += 1
-            status = STATUS_STOPPED
-            break
-        x[:] = x_next
-
-    write_metrics(k_next, final, err_max, err_sum, tension_min_1, tension_min_2, thrust_peak_1,
-                  thrust_peak_2, last_above, last_above_tol, dt, fatal_code, fatal_step,
-                  fatal_index, fatal_value, first_negative, status, n_negative, n_events, metrics,
-                  imetrics)
-
-
-@njit(cache=True, nogil=True)
-def write_metrics(n, final, err_max, err_sum, tension_min_1, tension_min_2, thrust_peak_1,
-                  thrust_peak_2, last_above, last_above_tol, dt, fatal_code, fatal_step,
-                  fatal_index, fatal_value, first_negative, status, n_negative, n_events, metrics,
-                  imetrics):
-    """The end of a run: running state -> the metric slots (shared by both kernels)."""
-    for i in range(ERROR_SIZE):
-        metrics[M_FINAL + i] = final[i] if n > 0 else np.nan
-        metrics[M_MAX + i] = err_max[i] if n > 0 else np.nan
-        metrics[M_MEAN + i] = err_sum[i] / n if n > 0 else np.nan
-    metrics[M_TENSION_MIN] = tension_min_1 if n > 0 else np.nan
-    metrics[M_TENSION_MIN + 1] = tension_min_2 if n > 0 else np.nan
-    metrics[M_THRUST_PEAK] = thrust_peak_1 if n > 0 else np.nan
-    metrics[M_THRUST_PEAK + 1] = thrust_peak_2 if n > 0 else np.nan
-    # the sample after the last one above the threshold; t = k dt as simulate()'s time grid
-    metrics[M_SETTLING] = np.nan
-    if n > 0 and last_above + 1 < n:
-        metrics[M_SETTLING] = np.float64(last_above + 1) * dt
-    metrics[M_TOLERANCE_TIME] = np.nan
-    if n > 0 and last_above_tol + 1 < n:
-        metrics[M_TOLERANCE_TIME] = np.float64(last_above_tol + 1) * dt
-    metrics[M_FATAL_TIME] = np.float64(fatal_step) * dt if fatal_code != 0 else np.nan
-    metrics[M_FATAL_VALUE] = fatal_value if fatal_code != 0 else np.nan
-    metrics[M_FIRST_NEGATIVE] = first_negative if n_negative > 0 else np.nan
-    imetrics[I_STATUS] = status
-    imetrics[I_N_SAMPLES] = n
-    imetrics[I_FATAL_CODE] = fatal_code
-    imetrics[I_FATAL_INDEX] = fatal_index
-    imetrics[I_N_NEGATIVE] = n_negative
-    imetrics[I_N_EVENTS] = n_events
-
-
-@njit(cache=True, nogil=True)
-def _scenario_at(i, x0, p_ctrl, p_plant, gains, sample_seed, bound, n_steps, dt, xd, qd,
-                 shared_dist, ref_stride, random_channel, hold, channel_seed, ff_mode, method,
-                 min_cable_force, divergence_limit, min_separation, settle_fraction, tolerance,
-                 trace_slot, trace_every, trace_state, trace_errors, trace_tensions, trace_thrust,
-                 metrics, imetrics):
-    x = x0[i].copy()
-    slot = trace_slot[i]
-    every = trace_every if slot >= 0 else 0
-    s = slot if slot >= 0 else 0
-    run_scenario(x, n_steps, dt, xd, qd, shared_dist, ref_stride, random_channel, hold,
-                 channel_seed, sample_seed[i], bound[i], p_ctrl[i], p_plant[i], gains[i],
-                 ff_mode, method, min_cable_force, divergence_limit, min_separation,
-                 settle_fraction, tolerance, every, trace_state[s], trace_errors[s],
-                 trace_tensions[s], trace_thrust[s], metrics[i], imetrics[i])
-
-
-@njit(cache=True, nogil=True, parallel=True)
-def batch_kernel_parallel(x0, p_ctrl, p_plant, gains, sample_seed, bound, n_steps, dt, xd, qd,
-                          shared_dist, ref_stride, random_channel, hold, channel_seed, ff_mode,
-                          method, min_cable_force, divergence_limit, min_separation,
-                          settle_fraction, tolerance, trace_slot, trace_every, trace_state,
-                          trace_errors, trace_tensions, trace_thrust, metrics, imetrics):
-    """All scenarios ``i`` of the (N, ·) inputs, in parallel over ``i`` (Numba threads)."""
-    for i in prange(x0.shape[0]):
-        _scenario_at(i, x0, p_ctrl, p_plant, gains, sample_seed, bound, n_steps, dt, xd, qd,
-                     shared_dist, ref_stride, random_channel, hold, channel_seed, ff_mode, method,
-                     min_cable_force, divergence_limit, min_separation, settle_fraction,
-                     tolerance, trace_slot, trace_every, trace_state, trace_errors,
-                     trace_tensions, trace_thrust, metrics, imetrics)
-
-
-@njit(cache=True, nogil=True)
-def batch_kernel_serial(x0, p_ctrl, p_plant, gains, sample_seed, bound, n_steps, dt, xd, qd,
-                        shared_dist, ref_stride, random_channel, hold, channel_seed, ff_mode,
-                        method, min_cable_force, divergence_limit, min_separation,
-                        settle_fraction, tolerance, trace_slot, trace_every, trace_state,
-                        trace_errors, trace_tensions, trace_thrust, metrics, imetrics):
-    """The same on the calling thread only (Dask workers running several tasks at once)."""
-    for i in range(x0.shape[0]):
-        _scenario_at(i, x0, p_ctrl, p_plant, gains, sample_seed, bound, n_steps, dt, xd, qd,
-                     shared_dist, ref_stride, random_channel, hold, channel_seed, ff_mode, method,
-                     min_cable_force, divergence_limit, min_separation, settle_fraction,
-                     tolerance, trace_slot, trace_every, trace_state, trace_errors,
-                     trace_tensions, trace_thrust, metrics, imetrics)
 
 
 # =============================================================================================
@@ -872,6 +616,10 @@ class BatchProblem:
     p_ctrl_nominal: np.ndarray | None = None
     ctrl_J_r_given: bool = False
     ctrl_J_r_rule: str = "uniform"
+    #: the scenario compiled once (engine/compile.py): static model, options, signals
+    compiled: Compiled | None = None
+    #: the scenario itself (its cable and attitude options give each row's initial plant state)
+    scenario: object = None
 
     @property
     def duration(self) -> float:
@@ -885,19 +633,15 @@ class BatchProblem:
     @classmethod
     def from_scenario(cls, scenario, *, settle_fraction: float = 0.02, tolerance: float = 0.05,
                       window: float = 1.0, per_sample_disturbance: bool = True) -> BatchProblem:
-        from twinlift.reference import sample_reference
         from twinlift.scenario import Scenario
 
         if not isinstance(scenario, Scenario):
             raise ScenarioError(f"scenario: expected a twinlift.Scenario, got "
                                 f"{type(scenario).__name__}", field="scenario")
-        if scenario.model != "reduced":
-            raise ScenarioError(f"model = {scenario.model!r}: simulate_batch runs the reduced "
-                                f"model only (model = \"reduced\")", field="model")
-        attitude = getattr(scenario, "attitude", None)
-        if attitude is not None and getattr(attitude, "enabled", False):
-            raise ScenarioError("attitude.enabled = True: simulate_batch runs the reduced model "
-                                "without the attitude layer", field="attitude.enabled")
+        if scenario.solver.adaptive:
+            raise ScenarioError(f"solver.integrator = {scenario.solver.integrator!r}: "
+                                "simulate_batch runs the fixed-step integrators (euler, "
+                                "rk4-zoh, rk4)", field="solver.integrator")
         for name, value in (("settle_fraction", settle_fraction), ("tolerance", tolerance)):
             if not (np.isfinite(value) and value > 0):
                 raise ScenarioError(f"{name} = {value!r}: must be a finite number > 0", field=name)
@@ -907,10 +651,8 @@ class BatchProblem:
         solver = scenario.solver
         controller = scenario.controller_params
         n_steps = solver.n_steps
-        ref_stride = 1 if solver.integrator_code == INT_EULER else 2
-        t_ref = np.arange(ref_stride * n_steps + 1) * (solver.dt / ref_stride)
-        xd, qd = sample_reference(scenario.reference, t_ref)
-        shared = np.ascontiguousarray(scenario.disturbance.sample(t_ref), dtype=float)
+        compiled = compile_scenario(scenario, warn=False)  # the reference, sampled once
+        ref_stride, xd, qd, shared = compiled.ref_stride, compiled.xd, compiled.qd, compiled.dist
         random_channel = np.zeros(4, dtype=np.int64)
         hold = np.ones(4)
         channel_seed = np.zeros(4, dtype=np.int64)
@@ -934,7 +676,7 @@ class BatchProblem:
             p_nominal=scenario.params.to_array(), gains_nominal=scenario.gains.to_array(),
             J_r_given=scenario.params.J_r is not None, J_r_rule=scenario.params.J_r_rule,
             p_ctrl_nominal=controller.to_array(), ctrl_J_r_given=controller.J_r is not None,
-            ctrl_J_r_rule=controller.J_r_rule)
+            ctrl_J_r_rule=controller.J_r_rule, compiled=compiled, scenario=scenario)
 
 
 @dataclass(frozen=True, eq=False)
@@ -1110,8 +852,8 @@ def numba_threads(threads: int | None):
 def lanes_apply(problem: BatchProblem) -> bool:
     """Whether the structure-of-arrays fast path runs this problem (explicit Euler, exact
     feed-forward, no per-sample random disturbance channel); else the scenario-per-thread one."""
-    return (problem.method == INT_EULER and problem.ff_mode == FF_EXACT
-            and not problem.random_channel.any())
+    return (plant_of(problem.compiled.model) is REDUCED and problem.method == INT_EULER
+            and problem.ff_mode == FF_EXACT and not problem.random_channel.any())
 
 
 def run_arrays(problem: BatchProblem, arrays: BatchArrays, *, parallel: bool = True,
@@ -1158,15 +900,39 @@ def run_arrays(problem: BatchProblem, arrays: BatchArrays, *, parallel: bool = T
         metrics[rows] = m
         imetrics[rows] = im
         return metrics, imetrics, traces
-    kernel = batch_kernel_parallel if parallel else batch_kernel_serial
-    kernel(arrays.x0, arrays.p_ctrl, arrays.p_plant, arrays.gains, arrays.sample_seed,
-           arrays.bound, problem.n_steps, problem.dt, problem.xd, problem.qd, problem.shared_dist,
-           problem.ref_stride, problem.random_channel, problem.hold, problem.channel_seed,
-           problem.ff_mode, problem.method, problem.min_cable_force, problem.divergence_limit,
-           problem.min_separation, problem.settle_fraction, problem.tolerance, trace_slot,
-           int(trace_every), tr_state, tr_err, tr_tension, tr_thrust, metrics, imetrics)
+    model0 = problem.compiled.model
+    plant = plant_of(model0)
+    sig0 = Signals(problem.xd, problem.qd, problem.shared_dist, problem.ref_stride,
+                   problem.random_channel, problem.hold, problem.nominal_bound,
+                   problem.channel_seed, np.int64(0))
+    run_rows(plant, model0, problem.compiled.options, sig0, plant_initial_states(problem, arrays),
+             arrays.p_plant, arrays.p_ctrl, arrays.gains, cable_rows(problem, arrays),
+             arrays.sample_seed, np.ascontiguousarray(arrays.bound, dtype=float),
+             problem.settle_fraction, problem.tolerance, trace_slot, int(trace_every),
+             (tr_state, tr_err, tr_tension, tr_thrust), metrics, imetrics, parallel=parallel)
     traces = (tr_state, tr_err, tr_tension, tr_thrust) if trace_rows else None
     return metrics, imetrics, traces
+
+
+def plant_initial_states(problem: BatchProblem, arrays: BatchArrays) -> np.ndarray:
+    """(N, 24) or (N, 48): each row's initial state of the plant that runs the batch, as
+    :func:`twinlift.simulate` would start that row's scenario."""
+    if plant_of(problem.compiled.model) is REDUCED:
+        return arrays.x0
+    sc, prep = problem.scenario, problem.compiled
+    return np.ascontiguousarray([
+        initial_full_state(sc, prep, x0=arrays.x0[i], params=arrays.p_plant[i],
+                           p_ctrl=arrays.p_ctrl[i], gains=arrays.gains[i])
+        for i in range(len(arrays))]).reshape(len(arrays), -1)
+
+
+def cable_rows(problem: BatchProblem, arrays: BatchArrays) -> np.ndarray:
+    """(N, 2): each row's cable stiffness (N/m) and damping (N s/m); they follow m_Q when the
+    scenario gives the cable by its time scale (``cable.eps``)."""
+    cable = problem.scenario.cable
+    m_Q = arrays.p_plant[:, P_M_Q]
+    values = {float(m): cable.stiffness_and_damping(float(m)) for m in np.unique(m_Q)}
+    return np.ascontiguousarray([values[float(m)] for m in m_Q], dtype=float).reshape(-1, 2)
 
 
 def metrics_table(problem: BatchProblem, metrics: np.ndarray, imetrics: np.ndarray, index=None):

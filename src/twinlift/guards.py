@@ -10,6 +10,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from twinlift.events import EV_CABLE_FORCE_SINGULAR, EV_DIVERGED, EV_NON_FINITE, EV_TOO_CLOSE
+
 #: what a non-finite check reports (index of EV_NON_FINITE; names in events.py)
 FINITE = -1
 NON_FINITE_STATE = 0
@@ -48,3 +50,64 @@ def non_finite_quantity(u_1, u_2, T_1, T_2, err):
     if not all_finite(err):
         return NON_FINITE_ERROR
     return FINITE
+
+
+# --------------------------------------------------------------------------- the loop's guards
+# Written as chains of selects (no early returns, no nested conditional expressions): the same
+# order of checks as a chain of ``if`` statements, and a form the lanes kernel can vectorise.
+
+
+@njit(cache=True, nogil=True)
+def fault_before_record(n_1, n_2, problem, problem_index, problem_value, forces, moments, T_1,
+                        T_2, err, min_cable_force):
+    """The fatal event that keeps a sample from being recorded: ``(code, index, value)``.
+
+    In order: a desired cable force below ``min_cable_force`` (also NaN), a plant problem
+    (singular thrust axis or heading; ``problem`` is its event code), a non-finite applied
+    force, moment, tension or error norm. ``code`` 0: the sample is recorded.
+    """
+    ok_1 = n_1 >= min_cable_force
+    singular = not (ok_1 and n_2 >= min_cable_force)
+    bad = FINITE
+    if problem == 0:  # the tensions and norms exist only without a plant problem
+        bad = non_finite_quantity(forces[0], forces[1], T_1, T_2, err)
+        if bad == FINITE and not all_finite(moments):
+            bad = NON_FINITE_CONTROL
+    code = 0
+    index = 0
+    value = 0.0
+    code = EV_NON_FINITE if bad != FINITE else code
+    index = bad if bad != FINITE else index
+    value = np.nan if bad != FINITE else value
+    code = problem if problem != 0 else code
+    index = problem_index if problem != 0 else index
+    value = problem_value if problem != 0 else value
+    code = EV_CABLE_FORCE_SINGULAR if singular else code
+    index = (2 if ok_1 else 1) if singular else index
+    value = (n_2 if ok_1 else n_1) if singular else value
+    return code, index, value
+
+
+@njit(cache=True, nogil=True)
+def fault_after_record(err, divergence_limit, min_separation, separation):
+    """The fatal event after a recorded sample: divergence (an error norm above the limit),
+    then quadrotors closer than ``min_separation`` (0: off). Returns ``(code, index, value)``."""
+    worst = worst_error(err)
+    diverged = err[worst] > divergence_limit
+    too_close = min_separation > 0.0 and separation < min_separation
+    code = 0
+    index = 0
+    value = 0.0
+    code = EV_TOO_CLOSE if too_close else code
+    value = separation if too_close else value
+    code = EV_DIVERGED if diverged else code
+    index = worst if diverged else index
+    value = err[worst] if diverged else value
+    return code, index, value
+
+
+@njit(cache=True, nogil=True)
+def is_slack(T, tension_only):
+    """A tension-only cable is slack at T = 0; otherwise T < 0 means the taut-cable (reduced)
+    or bilateral-spring (elastic) model pushes."""
+    return T <= 0.0 if tension_only else T < 0.0

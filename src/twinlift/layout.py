@@ -79,6 +79,8 @@ INT_EULER = 0  # explicit Euler, control held over the step (the paper's)
 INT_RK4_ZOH = 1  # RK4 on the plant, control held over the step (digital controller)
 INT_RK4 = 2  # RK4 on the closed loop, controller evaluated at every stage
 INTEGRATORS: dict[str, int] = {"euler": INT_EULER, "rk4-zoh": INT_RK4_ZOH, "rk4": INT_RK4}
+#: internal: the loop loads the next state from given samples (the adaptive path's replay)
+INT_REPLAY = 3
 
 # =============================================================================================
 # Elastic (maximal-coordinate) model, docs/equations.md §2 — added for twinlift.models.elastic

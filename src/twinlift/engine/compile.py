@@ -15,8 +15,19 @@ import numpy as np
 
 from twinlift.control.attitude import desired_attitude
 from twinlift.control.geometric import control_terms
+from twinlift.engine.structs import Model, Options, Signals
 from twinlift.errors import InitialStateProjectedWarning
-from twinlift.layout import F_R_1, FULL_SIZE, INT_EULER, SPHERE_PAIRS, STATE_SIZE
+from twinlift.layout import (
+    F_R_1,
+    FULL_SIZE,
+    INT_EULER,
+    MODEL_ELASTIC,
+    MODELS,
+    P_L_C,
+    P_M_Q,
+    SPHERE_PAIRS,
+    STATE_SIZE,
+)
 from twinlift.models.elastic import elastic_state_from_reduced
 from twinlift.models.reduced import solve_tensions
 from twinlift.reference import sample_reference
@@ -64,6 +75,9 @@ class Compiled:
     params: np.ndarray  # (6,) the plant's parameters
     gains: np.ndarray  # (8,)
     p_ctrl: np.ndarray  # (6,) the parameters the controller believes ([controller.params])
+    model: Model | None = None
+    options: Options | None = None
+    signals: Signals | None = None
 
     @property
     def n_steps(self) -> int:
@@ -90,33 +104,58 @@ def compile_scenario(sc: Scenario, *, warn: bool = True) -> Compiled:
     ref_stride = 1 if solver.integrator_code == INT_EULER else 2
     t_ref = np.arange(ref_stride * n_steps + 1) * (solver.dt / ref_stride)
     xd, qd = sample_reference(sc.reference, t_ref)
-    return Compiled(x0, t, ref_stride, xd, qd, sc.disturbance.sample(t_ref),
-                    sc.params.to_array(), sc.gains.to_array(), sc.controller_params.to_array())
+    dist = np.ascontiguousarray(sc.disturbance.sample(t_ref), dtype=float)
+    params, gains = sc.params.to_array(), sc.gains.to_array()
+    p_ctrl = sc.controller_params.to_array()
+    plant = MODELS[sc.model]
+    cable_k, cable_c = sc.cable.stiffness_and_damping(sc.params.m_Q)
+    model = Model(plant, bool(sc.attitude.enabled),
+                  bool(sc.cable.tension_only and plant == MODEL_ELASTIC), params, p_ctrl, gains,
+                  sc.controller.feedforward_code, float(cable_k), float(cable_c),
+                  sc.attitude.to_array(), np.array(sc.params.J_Q, dtype=float))
+    options = Options(solver.integrator_code, float(solver.dt), int(n_steps),
+                      float(sc.controller.min_cable_force), float(solver.divergence_limit),
+                      float(solver.min_separation))
+    signals = shared_signals(xd, qd, dist, ref_stride)
+    return Compiled(x0, t, ref_stride, xd, qd, dist, params, gains, p_ctrl, model, options,
+                    signals)
 
 
-def initial_full_state(sc: Scenario, prep: Compiled) -> np.ndarray:
-    """The (48,) initial state of the full loop from the projected reduced initial state.
+def shared_signals(xd: np.ndarray, qd: np.ndarray, dist: np.ndarray, stride: int) -> Signals:
+    """Signals sampled on the grid, the same for every sample (no per-sample random channel)."""
+    return Signals(xd, qd, dist, int(stride), np.zeros(4, dtype=np.int64), np.ones(4),
+                   np.zeros(4), np.zeros(4, dtype=np.int64), np.int64(0))
+
+
+def initial_full_state(sc: Scenario, prep: Compiled, *, x0: np.ndarray | None = None,
+                       params: np.ndarray | None = None, p_ctrl: np.ndarray | None = None,
+                       gains: np.ndarray | None = None) -> np.ndarray:
+    """The (48,) initial state of the full plant from the projected reduced initial state.
 
     Elastic cables start at their static stretch ``l_j = L_c + T_j/k`` — ``T_j`` the reduced
     model's tension under the initial command, i.e. on the slow manifold of §2.2 — or
     unstretched (``l_j = L_c``), with ``l̇_j = 0``. Quadrotors start aligned with their first
-    desired attitude ``R_jd(0)``, at rest (``Ω_j = 0``).
+    desired attitude ``R_jd(0)``, at rest (``Ω_j = 0``). ``x0``, ``params``, ``p_ctrl`` and
+    ``gains`` replace the compiled ones (one row of a batch).
     """
-    x0 = prep.x0
-    terms = control_terms(x0, prep.xd[0], prep.qd[0], prep.p_ctrl, prep.gains,
+    x0 = prep.x0 if x0 is None else x0
+    params = prep.params if params is None else params
+    p_ctrl = prep.p_ctrl if p_ctrl is None else p_ctrl
+    gains = prep.gains if gains is None else gains
+    terms = control_terms(x0, prep.xd[0], prep.qd[0], p_ctrl, gains,
                           sc.controller.feedforward_code)
     X = np.zeros(FULL_SIZE)
     if sc.model == "elastic":
-        k, _ = sc.cable.stiffness_and_damping(sc.params.m_Q)
-        L_c = sc.params.L_c
+        k, _ = sc.cable.stiffness_and_damping(float(params[P_M_Q]))
+        L_c = float(params[P_L_C])
         if sc.cable.start == "static":
-            T = solve_tensions(x0, terms.C1.u, terms.C2.u, prep.params)
+            T = solve_tensions(x0, terms.C1.u, terms.C2.u, params)
             if sc.cable.tension_only:  # a unilateral cable cannot start compressed
                 T = (max(T[0], 0.0), max(T[1], 0.0))
             lengths = (L_c + T[0] / k, L_c + T[1] / k)
         else:
             lengths = (L_c, L_c)
-        X[:STATE_SIZE] = elastic_state_from_reduced(x0, lengths, (0.0, 0.0), prep.params)
+        X[:STATE_SIZE] = elastic_state_from_reduced(x0, lengths, (0.0, 0.0), params)
     else:
         X[:STATE_SIZE] = x0
     if sc.attitude.enabled:

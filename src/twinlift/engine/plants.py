@@ -1,0 +1,405 @@
+"""The two plants of the one loop, each as the same four parts (``docs/architecture.md``).
+
+A plant is four module-level compiled functions that :func:`twinlift.engine.loop.run_loop`
+takes as arguments (Numba specialises the loop once per plant and keeps each in its cache):
+
+``evaluate(model, opts, X, xd_row, qd_row, dist_row, ws) -> Sample``
+    the controller at a sample (with the attitude layer: desired attitudes, desired rates by
+    backward differences, thrusts and moments), the tensions, the eight error norms into
+    ``ws.err`` and the applied forces/moments into ``ws.forces``/``ws.moments``;
+``slope(model, opts, X, stage, s, xd, qd, i_stage, dist_row, ws, sample, out)``
+    the time derivative for integrator stage ``s`` (0: at the sample itself; 1–3: the RK4
+    stages at ``stage``) with what the integrator holds or re-evaluates (``docs/integrators.md``);
+``retract(model, X)``
+    back onto the manifold after a step (unit vectors, tangent rates, orthonormal rotations);
+``separation(model, X, ws)``
+    ``|x_Q2 − x_Q1|`` (m).
+
+Plants:
+
+* **reduced** (24 slots, ``docs/equations.md`` §3): the paper's setup, thrust forces applied as
+  commanded;
+* **full** (48 slots, §2 and §5): the reduced or the elastic plant (maximal coordinates,
+  optionally tension-only cables), with or without the attitude layer (``R_j ∈ SO(3)``, the
+  applied force ``f_j R_j e3``). The controller sees the measured reduced state (§2, "Cable
+  quantities").
+
+The order of floating-point operations is that of the loops these parts replaced, so every
+result kept its bits (``tests/golden``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from twinlift.control.attitude import (
+    attitude_control,
+    attitude_errors,
+    desired_attitude,
+    desired_rates_backward,
+)
+from twinlift.control.geometric import control_terms, error_norms_into
+from twinlift.engine.structs import Plant, Sample, Workspace
+from twinlift.events import EV_HEADING_SINGULAR, EV_THRUST_SINGULAR
+from twinlift.geometry import (
+    axpy,
+    column,
+    cross,
+    dot,
+    norm,
+    retract_sphere_pair,
+    scale,
+    store,
+    sub,
+    tangent,
+    unit,
+    vec,
+)
+from twinlift.layout import (
+    A_B1D,
+    A_EPS_R,
+    A_K_OMEGA,
+    A_K_R,
+    A_MIN_THRUST,
+    A_RATES_BACKWARD,
+    E_Q_R,
+    E_V_Q1,
+    E_V_Q2,
+    E_V_R,
+    E_W_R,
+    E_X_Q1,
+    E_X_Q2,
+    E_X_R,
+    F_R_1,
+    FULL_SIZE,
+    INT_RK4,
+    INT_RK4_ZOH,
+    MODEL_ELASTIC,
+    P_J_R,
+    P_L_C,
+    P_L_R,
+    P_M_Q,
+    P_M_R,
+    Q_1,
+    Q_2,
+    Q_R,
+    STATE_SIZE,
+    V_R,
+    W_1,
+    W_2,
+    W_R,
+    X_R,
+)
+from twinlift.models.elastic import cable_quantities, elastic_rhs
+from twinlift.models.quadrotor import angular_acceleration
+from twinlift.models.reduced import (
+    disturbance_terms,
+    quadrotor_separation,
+    reduced_rhs_disturbed,
+    reduced_rhs_given_tensions,
+    solve_tensions_disturbed,
+)
+
+
+@njit(cache=True, nogil=True)
+def new_workspace(n_state, given):
+    """A fresh :data:`Workspace` for a plant state of ``n_state`` slots."""
+    return Workspace(np.zeros(STATE_SIZE), np.zeros((2, 2)), np.zeros((2, 3, 3)),
+                     np.zeros((2, 3)), np.zeros((2, 3)), np.zeros(2), np.zeros((2, 2, 3)),
+                     np.zeros((2, 2, 3, 3)), np.zeros(1, dtype=np.int64),
+                     np.zeros((4, n_state)), np.zeros(n_state), np.zeros(n_state),
+                     np.zeros(8), np.zeros((3, 4, 3)), given)
+
+
+# =============================================================================================
+# reduced plant (24 slots): the paper's configuration
+# =============================================================================================
+
+
+@njit(cache=True, nogil=True)
+def reduced_evaluate(model, opts, X, xd_row, qd_row, dist_row, ws):
+    """Controller, tensions and error norms at a reduced state ``X`` (24,)."""
+    terms = control_terms(X, xd_row, qd_row, model.p_ctrl, model.gains, model.ff_mode)
+    u_1 = terms.C1.u
+    u_2 = terms.C2.u
+    force_r, torque_r, _, _ = disturbance_terms(X, dist_row)
+    T_1, T_2 = solve_tensions_disturbed(X, u_1, u_2, model.p_plant, force_r, torque_r)
+    error_norms_into(terms, ws.err)
+    store(ws.forces[0], 0, u_1)
+    store(ws.forces[1], 0, u_2)
+    return Sample(terms.C1.n, terms.C2.n, u_1, u_2, T_1, T_2, 0, 0, 0.0)
+
+
+@njit(cache=True, nogil=True)
+def reduced_slope(model, opts, X, stage, s, xd, qd, i_stage, dist_row, ws, sample, out):
+    """Stage ``s`` slope of the reduced plant: the sample's tensions for s = 0; ``rk4``
+    re-evaluates the controller at the stage, ``euler``/``rk4-zoh`` hold ``u_j``."""
+    if s == 0:
+        reduced_rhs_given_tensions(X, sample.u_1, sample.u_2, sample.T_1, sample.T_2,
+                                   model.p_plant, dist_row, out)
+        return
+    u_1 = sample.u_1
+    u_2 = sample.u_2
+    if opts.method == INT_RK4:
+        terms = control_terms(stage, xd[i_stage], qd[i_stage], model.p_ctrl, model.gains,
+                              model.ff_mode)
+        u_1 = terms.C1.u
+        u_2 = terms.C2.u
+    reduced_rhs_disturbed(stage, u_1, u_2, model.p_plant, dist_row, out)
+
+
+@njit(cache=True, nogil=True)
+def reduced_retract(model, X):
+    """Unit q's and tangent ω's of a reduced state (in place)."""
+    retract_sphere_pair(X, Q_R, W_R)
+    retract_sphere_pair(X, Q_1, W_1)
+    retract_sphere_pair(X, Q_2, W_2)
+
+
+@njit(cache=True, nogil=True)
+def reduced_separation(model, X, ws):
+    return quadrotor_separation(X, model.p_plant)
+
+
+# =============================================================================================
+# full plant (48 slots): reduced or elastic, with or without the attitude layer
+# =============================================================================================
+
+
+@njit(cache=True, nogil=True)
+def rotation_slot(X, j):
+    """The (3, 3) view of R_j inside the full state (row-major)."""
+    start = F_R_1 + 12 * (j - 1)
+    return X[start:start + 9].reshape((3, 3))
+
+
+@njit(cache=True, nogil=True)
+def measure(model, X, xm, cables):
+    """Measured reduced state ``xm`` (24,) and cable lengths/rates ``cables`` (2, 2) from ``X``.
+
+    For the reduced plant ``xm`` is the plant state itself and the cables have length ``L_c``.
+    """
+    p_plant = model.p_plant
+    if model.plant == MODEL_ELASTIC:
+        store(xm, X_R, vec(X, E_X_R))
+        store(xm, V_R, vec(X, E_V_R))
+        store(xm, Q_R, vec(X, E_Q_R))
+        store(xm, W_R, vec(X, E_W_R))
+        for j in range(1, 3):
+            l_j, l_dot_j, q_j, w_j = cable_quantities(X, j, p_plant)
+            store(xm, Q_1 if j == 1 else Q_2, q_j)
+            store(xm, W_1 if j == 1 else W_2, w_j)
+            cables[j - 1, 0] = l_j
+            cables[j - 1, 1] = l_dot_j
+    else:
+        for n in range(STATE_SIZE):
+            xm[n] = X[n]
+        for j in range(2):
+            cables[j, 0] = p_plant[P_L_C]
+            cables[j, 1] = 0.0
+
+
+@njit(cache=True, nogil=True)
+def plant_rhs(model, X, forces, moments, dist, out):
+    """Time derivative of the full state into ``out`` (48,) for applied forces ``forces`` (2, 3)
+    (N, inertial) and body moments ``moments`` (2, 3) (N m); returns the tensions ``(T_1, T_2)``.
+
+    ``dist`` (4, 3): the §6 disturbances of this instant; on the elastic plant ``Δx_r`` is a
+    force on the rod, ``Δq_r`` the torque ``L_r Δq_r`` (tangent), and ``Δq_j`` the force
+    ``q_j × Δq_j`` on quadrotor j — the same effect as in the reduced model.
+    """
+    p_plant = model.p_plant
+    f_1 = vec(forces[0], 0)
+    f_2 = vec(forces[1], 0)
+    if model.plant == MODEL_ELASTIC:
+        T_1, T_2 = elastic_rhs(X, f_1, f_2, p_plant, model.cable_k, model.cable_c,
+                               model.tension_only, out)
+        q_r = vec(X, E_Q_R)
+        force_r = vec(dist[0], 0)
+        torque_r = tangent(q_r, vec(dist[1], 0))
+        m_Q = p_plant[P_M_Q]
+        store(out, E_V_R, axpy(1.0 / p_plant[P_M_R], force_r, vec(out, E_V_R)))
+        store(out, E_W_R, axpy(p_plant[P_L_R] / p_plant[P_J_R], torque_r, vec(out, E_W_R)))
+        for j in range(1, 3):
+            _, _, q_j, _ = cable_quantities(X, j, p_plant)
+            push = cross(q_j, tangent(q_j, vec(dist[1 + j], 0)))
+            i_v = E_V_Q1 if j == 1 else E_V_Q2
+            store(out, i_v, axpy(1.0 / m_Q, push, vec(out, i_v)))
+    else:
+        force_r, torque_r, _, _ = disturbance_terms(X, dist)
+        T_1, T_2 = solve_tensions_disturbed(X, f_1, f_2, p_plant, force_r, torque_r)
+        reduced_rhs_given_tensions(X, f_1, f_2, T_1, T_2, p_plant, dist, out)
+    if model.attitude_on:
+        for j in range(1, 3):
+            R = rotation_slot(X, j)
+            base = F_R_1 + 12 * (j - 1)
+            Omega = vec(X, base + 9)
+            for i in range(3):
+                r_x_w = cross((R[i, 0], R[i, 1], R[i, 2]), Omega)  # row i of R hat(Ω)
+                store(out, base + 3 * i, r_x_w)
+            store(out, base + 9, angular_acceleration(Omega, vec(moments[j - 1], 0), model.J_Q))
+    else:
+        for n in range(F_R_1, FULL_SIZE):
+            out[n] = 0.0
+    return T_1, T_2
+
+
+@njit(cache=True, nogil=True)
+def _attitude_command(model, X, j, u, ws):
+    """Thrust f_j R_j e3 and moment M_j of quadrotor j (§5) into ``ws.forces``/``ws.moments``,
+    from ``u`` and the desired attitude and rates already in ``ws``."""
+    att = model.att
+    R = rotation_slot(X, j)
+    Omega = vec(X, F_R_1 + 12 * (j - 1) + 9)
+    _, _, f, M = attitude_control(u, R, Omega, ws.R_d[j - 1], vec(ws.rates[j - 1, 0], 0),
+                                  vec(ws.rates[j - 1, 1], 0), model.J_Q, att[A_K_R],
+                                  att[A_K_OMEGA], att[A_EPS_R])
+    store(ws.forces[j - 1], 0, scale(f, column(R, 2)))
+    store(ws.moments[j - 1], 0, M)
+
+
+@njit(cache=True, nogil=True)
+def _update_rates(model, opts, ws):
+    """Desired rates Ω_jd, Ω̇_jd of this sample (backward differences of the last three desired
+    attitudes, or zero), then the history moves on by one sample."""
+    backward = model.att[A_RATES_BACKWARD] != 0.0
+    n_history = ws.n_history[0]
+    for j in range(2):
+        if backward and n_history >= 2:
+            w, w_dot = desired_rates_backward(ws.history[1, j], ws.history[0, j], ws.R_d[j],
+                                              opts.dt)
+            store(ws.rates[j, 0], 0, w)
+            store(ws.rates[j, 1], 0, w_dot)
+        else:
+            for c in range(3):
+                ws.rates[j, 0, c] = 0.0
+                ws.rates[j, 1, c] = 0.0
+    ws.history[1] = ws.history[0]
+    ws.history[0] = ws.R_d
+    ws.n_history[0] = min(n_history + 1, 2)
+
+
+@njit(cache=True, nogil=True)
+def full_commands(model, opts, X, xd_row, qd_row, ws, at_sample):
+    """Measure, run the controller once and (attitude layer) the attitude controller.
+
+    Fills ``ws.xm``, ``ws.cables``, ``ws.R_d``, ``ws.forces``, ``ws.moments``. At a sample
+    (``at_sample``) the desired rates are updated from the desired-attitude history first; at an
+    RK4 stage they are used as given. Returns ``(terms, problem, index, value)``: ``problem`` is
+    0 or the event code of a singular thrust axis / heading, with the quadrotor and quantity.
+    """
+    measure(model, X, ws.xm, ws.cables)
+    terms = control_terms(ws.xm, xd_row, qd_row, model.p_ctrl, model.gains, model.ff_mode)
+    problem = 0
+    index = 0
+    value = 0.0
+    att = model.att
+    for j in range(1, 3):
+        u = terms.C1.u if j == 1 else terms.C2.u
+        if not model.attitude_on:
+            store(ws.forces[j - 1], 0, u)
+            continue
+        thrust = norm(u)
+        b1d = vec(att, A_B1D)
+        if not thrust >= att[A_MIN_THRUST]:
+            problem, index, value = EV_THRUST_SINGULAR, j, thrust
+            break
+        heading = norm(cross(scale(1.0 / thrust, u), unit(b1d)))
+        if not heading >= 1e-6:
+            problem, index, value = EV_HEADING_SINGULAR, j, heading
+            break
+        desired_attitude(u, b1d, ws.R_d[j - 1])
+        if not at_sample:
+            _attitude_command(model, X, j, u, ws)
+    if model.attitude_on and at_sample and problem == 0:
+        _update_rates(model, opts, ws)
+        _attitude_command(model, X, 1, terms.C1.u, ws)
+        _attitude_command(model, X, 2, terms.C2.u, ws)
+    return terms, problem, index, value
+
+
+@njit(cache=True, nogil=True)
+def full_evaluate(model, opts, X, xd_row, qd_row, dist_row, ws):
+    """Controller (once), attitude layer, tensions and error norms at a full state ``X`` (48,);
+    the plant's slope at ``X`` goes into ``ws.slopes[0]`` (its tensions are the sample's)."""
+    terms, problem, index, value = full_commands(model, opts, X, xd_row, qd_row, ws, True)
+    T_1 = 0.0
+    T_2 = 0.0
+    if problem == 0:
+        T_1, T_2 = plant_rhs(model, X, ws.forces, ws.moments, dist_row, ws.slopes[0])
+        error_norms_into(terms, ws.err)
+    return Sample(terms.C1.n, terms.C2.n, terms.C1.u, terms.C2.u, T_1, T_2, problem, index,
+                  value)
+
+
+@njit(cache=True, nogil=True)
+def full_slope(model, opts, X, stage, s, xd, qd, i_stage, dist_row, ws, sample, out):
+    """Stage ``s`` slope of the full plant. s = 0 was computed by :func:`full_evaluate`.
+
+    ``rk4`` re-evaluates the whole controller at every stage (desired rates from the sample);
+    ``rk4-zoh`` holds what a digital flight controller holds: without the attitude layer the
+    thrust vectors, with it the thrust magnitudes f_j and the moments M_j (the applied force
+    f_j R_j e3 turns with the body inside the step).
+    """
+    if s == 0:
+        return
+    hold_thrust = opts.method == INT_RK4_ZOH and model.attitude_on
+    if hold_thrust and s == 1:  # f_j from the sample's applied force and attitude
+        for j in range(2):
+            ws.f_held[j] = dot(vec(ws.forces[j], 0), column(rotation_slot(X, j + 1), 2))
+    if opts.method == INT_RK4:
+        full_commands(model, opts, stage, xd[i_stage], qd[i_stage], ws, False)
+    elif hold_thrust:
+        for j in range(2):
+            store(ws.forces[j], 0, scale(ws.f_held[j], column(rotation_slot(stage, j + 1), 2)))
+    plant_rhs(model, stage, ws.forces, ws.moments, dist_row, out)
+
+
+@njit(cache=True, nogil=True)
+def full_retract(model, X):
+    """Unit vectors unit, angular velocities tangent, rotations orthonormal (in place)."""
+    if model.plant == MODEL_ELASTIC:
+        retract_sphere_pair(X, E_Q_R, E_W_R)
+    else:
+        retract_sphere_pair(X, Q_R, W_R)
+        retract_sphere_pair(X, Q_1, W_1)
+        retract_sphere_pair(X, Q_2, W_2)
+    if model.attitude_on:
+        for j in range(1, 3):
+            base = F_R_1 + 12 * (j - 1)
+            r0 = unit(vec(X, base))
+            r1 = unit(tangent(r0, vec(X, base + 3)))
+            store(X, base, r0)
+            store(X, base + 3, r1)
+            store(X, base + 6, cross(r0, r1))
+
+
+@njit(cache=True, nogil=True)
+def full_separation(model, X, ws):
+    """|x_Q2 − x_Q1| (m): from the plant state (elastic) or the measured state (reduced)."""
+    if model.plant == MODEL_ELASTIC:
+        return norm(sub(vec(X, E_X_Q2), vec(X, E_X_Q1)))
+    return quadrotor_separation(ws.xm, model.p_plant)
+
+
+@njit(cache=True, nogil=True)
+def attitude_error_norms(X, j, ws):
+    """``(|e_R|, |e_Ω|)`` of quadrotor j at the sample (§5)."""
+    R = rotation_slot(X, j)
+    Omega = vec(X, F_R_1 + 12 * (j - 1) + 9)
+    e_R, e_W, _ = attitude_errors(R, Omega, ws.R_d[j - 1], vec(ws.rates[j - 1, 0], 0))
+    return norm(e_R), norm(e_W)
+
+
+@njit(cache=True)
+def closed_loop_derivative(model, opts, X, xd_row, qd_row, dist_row, ws, out):
+    """``dX/dt`` (48,) of the closed loop without the attitude layer (the adaptive path's
+    right-hand side); returns the tensions."""
+    full_commands(model, opts, X, xd_row, qd_row, ws, False)
+    return plant_rhs(model, X, ws.forces, ws.moments, dist_row, out)
+
+
+#: the two plants, as the loop takes them
+REDUCED = Plant("reduced", reduced_evaluate, reduced_slope, reduced_retract, reduced_separation)
+FULL = Plant("full", full_evaluate, full_slope, full_retract, full_separation)

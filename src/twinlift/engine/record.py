@@ -1,0 +1,227 @@
+"""What a run keeps: recorders the one loop calls at every recorded sample.
+
+A recorder is a module-level compiled function ``record(out, k, model, X, sample, ws)``;
+:func:`twinlift.engine.loop.run_loop` takes it as an argument (as diffrax's ``SaveAt(fn=…)``):
+
+* :func:`record_series` — every sample into time-series arrays (:func:`twinlift.simulate`);
+* :func:`record_metrics` — running metrics with memory independent of the number of steps,
+  and optionally every ``trace_every``-th sample (:func:`twinlift.simulate_batch`);
+  :func:`finish_metrics` turns them and the loop's carry into one row of the metrics table.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from twinlift.engine.plants import attitude_error_norms, rotation_slot
+from twinlift.geometry import store, vec
+from twinlift.layout import ERROR_SIZE, F_OMEGA_1, MODEL_ELASTIC, STATE_SIZE
+from twinlift.metrics import error_magnitude, settling_update
+
+# --- the loop's carry: what one chunk hands to the next (float64 slots) ----------------------
+C_SLACK_1 = 0  # 1.0 while cable 1 is slack / its predicted tension negative
+C_SLACK_2 = 1
+C_N_EVENTS = 2  # events so far (stored or dropped)
+C_N_NEGATIVE = 3  # onsets of a slack cable / negative tension
+C_FIRST_NEGATIVE = 4  # sample of the first onset, -1: none
+C_FATAL_CODE = 5  # event code that stopped the run, 0: none
+C_FATAL_STEP = 6
+C_FATAL_INDEX = 7
+C_FATAL_VALUE = 8
+C_N_RECORDED = 9  # samples recorded
+CARRY_SIZE = 10
+
+
+def new_carry() -> np.ndarray:
+    carry = np.zeros(CARRY_SIZE)
+    carry[C_FIRST_NEGATIVE] = -1.0
+    carry[C_FATAL_VALUE] = np.nan
+    return carry
+
+
+@njit(cache=True, nogil=True)
+def measured_state(model, X, ws):
+    """The reduced state the controller saw at the sample: ``X`` itself on the reduced plant
+    without the attitude layer, else the measured ``ws.xm``."""
+    if X.size == STATE_SIZE:
+        return X
+    return ws.xm
+
+
+@njit(cache=True, nogil=True)
+def record_series(out, k, model, X, sample, ws):
+    """Sample k into the series ``out`` = (states (n, 24), plant_states (n, 24), inputs (n, 2, 3),
+    applied (n, 2, 3), tensions (n, 2), errors (n, 8), cables (n, 2, 2), attitudes
+    (n, 2, 3, 3), body_rates (n, 2, 3), attitude_errors (n, 2, 2)); the plant states and cables
+    are written for the elastic plant only, the last four for the attitude layer only."""
+    (states, plant_states, inputs, applied, tensions, errors, cables, attitudes, body_rates,
+     attitude_errors) = out
+    states[k] = measured_state(model, X, ws)
+    store(inputs[k, 0], 0, sample.u_1)
+    store(inputs[k, 1], 0, sample.u_2)
+    tensions[k, 0] = sample.T_1
+    tensions[k, 1] = sample.T_2
+    errors[k] = ws.err
+    if model.plant == MODEL_ELASTIC:
+        for n in range(STATE_SIZE):
+            plant_states[k, n] = X[n]
+        for j in range(2):
+            cables[k, j, 0] = ws.cables[j, 0]
+            cables[k, j, 1] = ws.cables[j, 1]
+    if model.attitude_on:
+        for j in range(2):
+            for c in range(3):
+                applied[k, j, c] = ws.forces[j, c]
+            attitudes[k, j] = rotation_slot(X, j + 1)
+            store(body_rates[k, j], 0, vec(X, F_OMEGA_1 + 12 * j))
+            e_R, e_W = attitude_error_norms(X, j + 1, ws)
+            attitude_errors[k, j, 0] = e_R
+            attitude_errors[k, j, 1] = e_W
+
+
+# --- running metrics: slots of the accumulator (float64) -------------------------------------
+A_FINAL = 0  # 8 error norms at the last recorded sample
+A_MAX = 8
+A_SUM = 16
+A_TENSION_MIN = 24  # 2
+A_THRUST_PEAK = 26  # 2
+A_Z_MAX = 28  # running max of |z| (settling)
+A_LAST_ABOVE = 29  # last sample with |z| above the settling threshold, -1: none
+A_LAST_ABOVE_TOL = 30  # last sample with an error norm above the tolerance, -1: none
+ACC_SIZE = 31
+
+
+@njit(cache=True, nogil=True)
+def new_accumulator():
+    acc = np.empty(ACC_SIZE)
+    for i in range(ERROR_SIZE):
+        acc[A_FINAL + i] = np.nan
+        acc[A_MAX + i] = -np.inf
+        acc[A_SUM + i] = 0.0
+    acc[A_TENSION_MIN] = np.inf
+    acc[A_TENSION_MIN + 1] = np.inf
+    acc[A_THRUST_PEAK] = -np.inf
+    acc[A_THRUST_PEAK + 1] = -np.inf
+    acc[A_Z_MAX] = 0.0
+    acc[A_LAST_ABOVE] = -1.0
+    acc[A_LAST_ABOVE_TOL] = -1.0
+    return acc
+
+
+@njit(cache=True, nogil=True)
+def record_metrics(out, k, model, X, sample, ws):
+    """Sample k into the running metrics ``out`` = (acc (ACC_SIZE,), settle_fraction,
+    tolerance, trace_every (0: no traces), trace_state (m, 24), trace_errors (m, 8),
+    trace_tensions (m, 2), trace_thrust (m, 2))."""
+    acc, settle_fraction, tolerance, trace_every, tr_state, tr_err, tr_tension, tr_thrust = out
+    err = ws.err
+    for i in range(ERROR_SIZE):
+        e = err[i]
+        acc[A_FINAL + i] = e
+        if e > acc[A_MAX + i]:
+            acc[A_MAX + i] = e
+        acc[A_SUM + i] += e
+    T_1 = sample.T_1
+    T_2 = sample.T_2
+    if T_1 < acc[A_TENSION_MIN]:
+        acc[A_TENSION_MIN] = T_1
+    if T_2 < acc[A_TENSION_MIN + 1]:
+        acc[A_TENSION_MIN + 1] = T_2
+    u_1 = sample.u_1
+    u_2 = sample.u_2
+    thrust_1 = np.sqrt(u_1[0] * u_1[0] + u_1[1] * u_1[1] + u_1[2] * u_1[2])
+    thrust_2 = np.sqrt(u_2[0] * u_2[0] + u_2[1] * u_2[1] + u_2[2] * u_2[2])
+    if thrust_1 > acc[A_THRUST_PEAK]:
+        acc[A_THRUST_PEAK] = thrust_1
+    if thrust_2 > acc[A_THRUST_PEAK + 1]:
+        acc[A_THRUST_PEAK + 1] = thrust_2
+    z_max, last_above = settling_update(error_magnitude(err), k, acc[A_Z_MAX],
+                                        np.int64(acc[A_LAST_ABOVE]), settle_fraction)
+    acc[A_Z_MAX] = z_max
+    acc[A_LAST_ABOVE] = last_above
+    worst = 0
+    for i in range(ERROR_SIZE):
+        if err[i] > err[worst]:
+            worst = i
+    if err[worst] > tolerance:
+        acc[A_LAST_ABOVE_TOL] = k
+    if trace_every > 0 and k % trace_every == 0:
+        row = k // trace_every
+        state = measured_state(model, X, ws)
+        for n in range(STATE_SIZE):
+            tr_state[row, n] = state[n]
+        for i in range(ERROR_SIZE):
+            tr_err[row, i] = err[i]
+        tr_tension[row, 0] = T_1
+        tr_tension[row, 1] = T_2
+        tr_thrust[row, 0] = thrust_1
+        tr_thrust[row, 1] = thrust_2
+
+
+# --- one row of the metrics table: float slots (METRIC_SIZE,) and integer slots (IMETRIC_SIZE,)
+M_FINAL = 0  # 8 error norms at the last recorded sample
+M_MAX = 8  # 8 maxima
+M_MEAN = 16  # 8 means over the recorded samples
+M_TENSION_MIN = 24  # T_1, T_2 minima (N)
+M_THRUST_PEAK = 26  # |u_1|, |u_2| maxima (N)
+M_SETTLING = 28  # s, NaN if never
+M_TOLERANCE_TIME = 29  # s, NaN if never
+M_FATAL_TIME = 30  # s, NaN if none
+M_FATAL_VALUE = 31
+M_FIRST_NEGATIVE = 32  # s, NaN if none
+METRIC_SIZE = 33
+I_STATUS = 0
+I_N_SAMPLES = 1
+I_FATAL_CODE = 2  # 0: none
+I_FATAL_INDEX = 3
+I_N_NEGATIVE = 4  # onsets of T_j < 0 (tension-only cables: of a slack cable)
+I_N_EVENTS = 5  # all events, as simulate() would record them
+IMETRIC_SIZE = 6
+
+
+@njit(cache=True, nogil=True)
+def write_metrics(n, final, err_max, err_sum, tension_min_1, tension_min_2, thrust_peak_1,
+                  thrust_peak_2, last_above, last_above_tol, dt, fatal_code, fatal_step,
+                  fatal_index, fatal_value, first_negative, status, n_negative, n_events, metrics,
+                  imetrics):
+    """The end of a run: running state -> the metric slots (shared by both batch kernels)."""
+    for i in range(ERROR_SIZE):
+        metrics[M_FINAL + i] = final[i] if n > 0 else np.nan
+        metrics[M_MAX + i] = err_max[i] if n > 0 else np.nan
+        metrics[M_MEAN + i] = err_sum[i] / n if n > 0 else np.nan
+    metrics[M_TENSION_MIN] = tension_min_1 if n > 0 else np.nan
+    metrics[M_TENSION_MIN + 1] = tension_min_2 if n > 0 else np.nan
+    metrics[M_THRUST_PEAK] = thrust_peak_1 if n > 0 else np.nan
+    metrics[M_THRUST_PEAK + 1] = thrust_peak_2 if n > 0 else np.nan
+    # the sample after the last one above the threshold; t = k dt as simulate()'s time grid
+    metrics[M_SETTLING] = np.nan
+    if n > 0 and last_above + 1 < n:
+        metrics[M_SETTLING] = np.float64(last_above + 1) * dt
+    metrics[M_TOLERANCE_TIME] = np.nan
+    if n > 0 and last_above_tol + 1 < n:
+        metrics[M_TOLERANCE_TIME] = np.float64(last_above_tol + 1) * dt
+    metrics[M_FATAL_TIME] = np.float64(fatal_step) * dt if fatal_code != 0 else np.nan
+    metrics[M_FATAL_VALUE] = fatal_value if fatal_code != 0 else np.nan
+    metrics[M_FIRST_NEGATIVE] = first_negative if n_negative > 0 else np.nan
+    imetrics[I_STATUS] = status
+    imetrics[I_N_SAMPLES] = n
+    imetrics[I_FATAL_CODE] = fatal_code
+    imetrics[I_FATAL_INDEX] = fatal_index
+    imetrics[I_N_NEGATIVE] = n_negative
+    imetrics[I_N_EVENTS] = n_events
+
+
+@njit(cache=True, nogil=True)
+def finish_metrics(acc, carry, dt, status, metrics, imetrics):
+    """The accumulator of :func:`record_metrics` and the loop's carry -> one metrics row."""
+    n_negative = np.int64(carry[C_N_NEGATIVE])
+    first_negative = np.float64(np.int64(carry[C_FIRST_NEGATIVE])) * dt
+    write_metrics(np.int64(carry[C_N_RECORDED]), acc[A_FINAL:A_FINAL + ERROR_SIZE],
+                  acc[A_MAX:A_MAX + ERROR_SIZE], acc[A_SUM:A_SUM + ERROR_SIZE],
+                  acc[A_TENSION_MIN], acc[A_TENSION_MIN + 1], acc[A_THRUST_PEAK],
+                  acc[A_THRUST_PEAK + 1], np.int64(acc[A_LAST_ABOVE]),
+                  np.int64(acc[A_LAST_ABOVE_TOL]), dt, np.int64(carry[C_FATAL_CODE]),
+                  np.int64(carry[C_FATAL_STEP]), np.int64(carry[C_FATAL_INDEX]),
+                  carry[C_FATAL_VALUE], first_negative, status, n_negative,
+                  np.int64(carry[C_N_EVENTS]), metrics, imetrics)

@@ -1,0 +1,99 @@
+"""A single run through the one loop with the series recorder: compiled inputs -> Result.
+
+:func:`run_series` chooses the plant (reduced without the attitude layer, else full), allocates
+the series the plant has, drives :func:`twinlift.engine.loop.run_loop` in chunks (progress bar,
+Ctrl-C keeps the samples) and wraps the arrays in a :class:`twinlift.Result`. The adaptive path
+(:mod:`twinlift.stiff`) calls it with ``given`` states: the loop then replays them through the
+same evaluate, guards and recorder instead of stepping.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from twinlift.engine import driver
+from twinlift.engine.compile import Compiled, initial_full_state
+from twinlift.engine.loop import run_loop
+from twinlift.engine.plants import FULL, REDUCED, new_workspace
+from twinlift.engine.record import C_N_EVENTS, new_carry, record_series
+from twinlift.events import STATUS_NAMES, decode_events, new_event_arrays
+from twinlift.layout import ERROR_SIZE, INT_REPLAY, MODEL_ELASTIC, MODEL_REDUCED, STATE_SIZE
+from twinlift.result import Result
+
+
+def plant_of(model) -> tuple:
+    """The plant that runs a model: the 24-slot reduced one for the paper's setup (reduced
+    model, thrust forces applied as commanded), the 48-slot full one otherwise."""
+    if model.plant == MODEL_REDUCED and not model.attitude_on:
+        return REDUCED
+    return FULL
+
+
+def initial_plant_state(sc, prep: Compiled) -> np.ndarray:
+    """The initial state of the plant that runs ``sc``: (24,) or (48,)."""
+    if plant_of(prep.model) is REDUCED:
+        return prep.x0.copy()
+    return initial_full_state(sc, prep)
+
+
+def series_arrays(model, n: int) -> tuple:
+    """The recorder's output arrays for ``n`` samples (zero rows for what the plant lacks)."""
+    elastic = n if model.plant == MODEL_ELASTIC else 0
+    attitude = n if model.attitude_on else 0
+    return (np.empty((n, STATE_SIZE)), np.empty((elastic, STATE_SIZE)), np.empty((n, 2, 3)),
+            np.empty((attitude, 2, 3)), np.empty((n, 2)), np.empty((n, ERROR_SIZE)),
+            np.empty((elastic, 2, 2)), np.empty((attitude, 2, 3, 3)), np.empty((attitude, 2, 3)),
+            np.empty((attitude, 2, 2)))
+
+
+def run_series(sc, prep: Compiled, progress: bool | None, *,
+               given: np.ndarray | None = None) -> Result:
+    """Run ``sc`` (compiled as ``prep``) and return its Result; ``given`` (n, 48): replay those
+    states (one per sample) instead of integrating."""
+    model, opts, sig = prep.model, prep.options, prep.signals
+    plant = plant_of(model)
+    if given is None:
+        X = initial_plant_state(sc, prep)
+        n = opts.n_steps + 1
+        ws = new_workspace(X.size, np.zeros((0, X.size)))
+    else:
+        plant = FULL
+        given = np.ascontiguousarray(given, dtype=float)
+        n = given.shape[0]
+        X = given[0].copy() if n else np.zeros(given.shape[1])
+        opts = opts._replace(method=INT_REPLAY, n_steps=max(n - 1, 0))
+        ws = new_workspace(X.size, given)
+    out = series_arrays(model, n)
+    carry = new_carry()
+    events = new_event_arrays()
+
+    def run_chunk(k_start, k_stop):
+        return run_loop(plant, record_series, model, opts, sig, X, k_start, k_stop, ws, out,
+                        carry, events)
+
+    n_samples, status_code = driver.run_in_chunks(run_chunk, n, progress, sc.name) if n else \
+        (0, 0)
+    n_events = int(carry[C_N_EVENTS])
+    decoded = decode_events(*events, n_events, opts.dt)
+    (states, plant_states, inputs, applied, tensions, errors, cables, attitudes, body_rates,
+     attitude_errors) = out
+    elastic = model.plant == MODEL_ELASTIC
+    attitude = model.attitude_on
+    return Result(
+        scenario=sc,
+        t=prep.t[:n_samples],
+        state=states[:n_samples],
+        inputs=inputs[:n_samples],
+        tensions=tensions[:n_samples],
+        error_array=errors[:n_samples],
+        reference_array=prep.reference_at_samples(n_samples),
+        events=decoded,
+        status=STATUS_NAMES[status_code],
+        events_dropped=n_events - len(decoded),
+        plant_state=plant_states[:n_samples] if elastic else None,
+        applied_forces=applied[:n_samples] if attitude else None,
+        cables=cables[:n_samples] if elastic else None,
+        attitudes=attitudes[:n_samples] if attitude else None,
+        body_rates=body_rates[:n_samples] if attitude else None,
+        attitude_errors=attitude_errors[:n_samples] if attitude else None,
+    )

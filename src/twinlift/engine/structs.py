@@ -1,0 +1,47 @@
+"""The records the engine passes around (named tuples: Numba unboxes each once per call).
+
+``Model``, ``Options`` and ``Signals`` are what :func:`twinlift.engine.compile.compile_scenario`
+makes of a scenario (the static model, the loop's options, the sampled signals — as MuJoCo's
+``mjModel`` against ``mjData``); ``Sample`` is what a plant's ``evaluate`` returns for one
+sample; ``Workspace`` is the scratch and memory of one run.
+"""
+
+from __future__ import annotations
+
+from collections import namedtuple
+
+#: The static model of a run (read-only in the kernels): plant code (``MODEL_*``), attitude layer
+#: on/off, tension-only cables (elastic plant only), plant and controller parameters (6,), gains
+#: (8,), feed-forward mode, cable stiffness k (N/m) and damping c (N s/m), attitude settings
+#: (ATT_SIZE,) and the quadrotor inertia J_Q (3, 3) kg m^2.
+Model = namedtuple("Model", "plant attitude_on tension_only p_plant p_ctrl gains ff_mode "
+                            "cable_k cable_c att J_Q")
+#: Options of the loop: integrator code (``INT_*``), step dt (s), number of steps, and the
+#: thresholds of the guards (N, error-norm limit, m).
+Options = namedtuple("Options", "method dt n_steps min_cable_force divergence_limit "
+                                "min_separation")
+#: Signals on the reference grid (sample k at row ``k * stride``): x_d, q̃_r with 4 derivatives
+#: (m, 5, 3) and the disturbances (m, 4, 3); random channels drawn in the kernel per sample
+#: (``random`` (4,) int64 flags, ``hold`` (4,) s, ``bound`` (4,), ``channel_seed`` (4,) int64,
+#: ``sample_seed``); a single run draws its realisation on the grid instead (all flags 0).
+Signals = namedtuple("Signals", "xd qd dist stride random hold bound channel_seed sample_seed")
+
+
+#: What ``evaluate`` returns for one sample: the desired cable-force magnitudes |μ̃_j| (N), the
+#: commanded thrust forces u_j (3-tuples, N), the tensions (N), and a plant problem (0, or the
+#: event code of a singular thrust axis / heading, with the quadrotor and the quantity).
+Sample = namedtuple("Sample", "n_1 n_2 u_1 u_2 T_1 T_2 problem index value")
+
+#: Scratch and memory of one run (allocated once per run, kept across chunks): measured state
+#: ``xm`` (24), cable lengths/rates ``cables`` (2, 2), desired attitudes ``R_d`` (2, 3, 3),
+#: applied forces ``forces`` (2, 3) N and body moments ``moments`` (2, 3) N m, held thrusts
+#: ``f_held`` (2,), desired rates ``rates`` (2, 2, 3), the two previous desired attitudes
+#: ``history`` (2, 2, 3, 3) and their count ``n_history`` (1,), stage slopes ``slopes`` (4, n),
+#: ``stage`` and ``X_next`` (n,), error norms ``err`` (8,), per-sample disturbance rows
+#: ``dist_local`` (3, 4, 3), and the given states ``given`` (m, n) a replay loads.
+Workspace = namedtuple("Workspace", "xm cables R_d forces moments f_held rates history "
+                                    "n_history slopes stage X_next err dist_local given")
+
+#: A plant as the loop takes it (``twinlift.engine.plants``): a name (the suffix of its compiled
+#: loop) and four compiled functions.
+Plant = namedtuple("Plant", "name evaluate slope retract separation")

@@ -1,0 +1,125 @@
+"""The one loop (``twinlift.engine``): how often the controller runs, the compiled copies per plant,
+and the guards' order of checks.
+
+The controller count is measured on the loop's own source: the parts are re-bound in plain
+Python with a counting ``control_terms`` (the very functions, not a model of them), and the
+sample they produce is checked against the compiled part, bit for bit.
+"""
+
+from __future__ import annotations
+
+import types
+import warnings
+
+import numpy as np
+import pytest
+
+import twinlift as tl
+from twinlift.control import geometric
+from twinlift.engine import loop, plants
+from twinlift.engine.compile import compile_scenario, initial_full_state
+from twinlift.engine.plants import FULL, REDUCED, new_workspace
+from twinlift.engine.record import record_metrics, record_series
+from twinlift.events import (
+    EV_CABLE_FORCE_SINGULAR,
+    EV_DIVERGED,
+    EV_NON_FINITE,
+    EV_THRUST_SINGULAR,
+    EV_TOO_CLOSE,
+)
+from twinlift.guards import fault_after_record, fault_before_record
+from twinlift.layout import FULL_SIZE
+
+
+def _rebound(compiled, **bindings):
+    """The Python source of a compiled part with some of its globals replaced."""
+    py = compiled.py_func
+    namespace = dict(py.__globals__)
+    namespace.update(bindings)
+    return types.FunctionType(py.__code__, namespace, py.__name__, py.__defaults__,
+                              py.__closure__)
+
+
+@pytest.fixture
+def counted():
+    calls = []
+
+    def control_terms(*args):
+        calls.append(1)
+        return geometric.control_terms(*args)
+
+    commands = _rebound(plants.full_commands, control_terms=control_terms)
+    evaluate = _rebound(plants.full_evaluate, full_commands=commands)
+    slope = _rebound(plants.full_slope, full_commands=commands)
+    advance = _rebound(loop.advance_for(FULL), plant_slope=slope,
+                       plant_retract=plants.full_retract)
+    return calls, evaluate, advance
+
+
+@pytest.mark.parametrize("integrator, per_step", [("rk4", 3), ("rk4-zoh", 0), ("euler", 0)])
+def test_paper_full_runs_the_controller_once_per_sample(counted, integrator, per_step):
+    """paper-full (elastic + attitude layer): one controller evaluation per sample (the
+    attitude layer used to run it twice), plus one per re-evaluating RK4 stage."""
+    calls, evaluate, advance = counted
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        sc = tl.Scenario.preset("paper-full").replace({"solver.integrator": integrator})
+        prep = compile_scenario(sc)
+    model, opts, sig = prep.model, prep.options, prep.signals
+    X = initial_full_state(sc, prep)
+    ws = new_workspace(FULL_SIZE, np.zeros((0, FULL_SIZE)))
+    ws_compiled = new_workspace(FULL_SIZE, np.zeros((0, FULL_SIZE)))
+    for k in range(3):
+        i_ref = k * sig.stride
+        before = len(calls)
+        sample = evaluate(model, opts, X, sig.xd[i_ref], sig.qd[i_ref], sig.dist[i_ref], ws)
+        assert len(calls) - before == 1
+        same = plants.full_evaluate(model, opts, X, sig.xd[i_ref], sig.qd[i_ref],
+                                    sig.dist[i_ref], ws_compiled)
+        assert sample == same and np.array_equal(ws.forces, ws_compiled.forces)
+        assert np.array_equal(ws.moments, ws_compiled.moments)
+        before = len(calls)
+        advance(model, opts, sig, X, k, i_ref, sig.dist, i_ref, ws, sample)
+        assert len(calls) - before == per_step
+        X = ws.X_next.copy()
+
+
+def test_each_plant_and_recorder_gets_its_own_compiled_copy():
+    copies = {loop.loop_for(p, r) for p in (REDUCED, FULL) for r in (record_series,
+                                                                      record_metrics)}
+    assert len(copies) == 4
+    names = {c.py_func.__qualname__ for c in copies}
+    assert "_run_loop__reduced__record_series" in names
+    assert "_run_loop__full__record_metrics" in names
+    assert loop.loop_for(REDUCED, record_series) is loop.loop_for(REDUCED, record_series)
+
+
+def test_the_reduced_run_compiles_no_elastic_or_attitude_code():
+    """The paper's run binds the reduced plant only: its loop's globals name no full part."""
+    reduced = loop.loop_for(REDUCED, record_series).py_func.__globals__
+    assert reduced["plant_evaluate"] is plants.reduced_evaluate
+    assert reduced["plant_advance"].py_func.__globals__["plant_slope"] is plants.reduced_slope
+
+
+@pytest.mark.parametrize("n_1, n_2, problem, forces, T, err, expected", [
+    (0.0, 5.0, EV_THRUST_SINGULAR, 0.0, 1.0, 0.0, (EV_CABLE_FORCE_SINGULAR, 1, 0.0)),
+    (5.0, np.nan, 0, np.nan, 1.0, 0.0, (EV_CABLE_FORCE_SINGULAR, 2, np.nan)),
+    (5.0, 5.0, EV_THRUST_SINGULAR, np.nan, 1.0, 0.0, (EV_THRUST_SINGULAR, 2, 0.25)),
+    (5.0, 5.0, 0, np.nan, 1.0, 0.0, (EV_NON_FINITE, 1, np.nan)),
+    (5.0, 5.0, 0, 0.0, np.inf, 0.0, (EV_NON_FINITE, 2, np.nan)),
+    (5.0, 5.0, 0, 0.0, 1.0, np.nan, (EV_NON_FINITE, 3, np.nan)),
+    (5.0, 5.0, 0, 0.0, 1.0, 0.0, (0, 0, 0.0)),
+])
+def test_fault_before_record_checks_in_order(n_1, n_2, problem, forces, T, err, expected):
+    f = np.full((2, 3), forces)
+    code, index, value = fault_before_record(n_1, n_2, problem, 2, 0.25, f, np.zeros((2, 3)), T,
+                                             T, np.full(8, err), 1e-6)
+    assert (code, index) == expected[:2]
+    assert value == expected[2] or (np.isnan(value) and np.isnan(expected[2]))
+
+
+def test_fault_after_record_divergence_wins_over_separation():
+    err = np.array([0.0, 0.0, 7.0, 0.0, 9.0, 0.0, 0.0, 0.0])
+    assert fault_after_record(err, 8.0, 1.0, 0.5) == (EV_DIVERGED, 4, 9.0)
+    assert fault_after_record(err, 10.0, 1.0, 0.5) == (EV_TOO_CLOSE, 0, 0.5)
+    assert fault_after_record(err, 10.0, 0.0, 0.5) == (0, 0, 0.0)  # 0: no separation guard
