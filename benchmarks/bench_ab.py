@@ -65,16 +65,27 @@ def _probe(src: Path, cache: Path) -> dict[str, float]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--base", default="HEAD~1", help="git revision to compare against")
+    parser.add_argument("--new", default=None,
+                        help="git revision to measure (default: the working tree); a revision "
+                             "gets its own worktree, so edits during the run do not leak in")
     parser.add_argument("--rounds", type=int, default=7, help="interleaved rounds (>= 3)")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory(prefix="twinlift-ab-") as tmp:
         tmp = Path(tmp)
         base = tmp / "base"
+        trees = [base]
         subprocess.run(["git", "worktree", "add", "--detach", "-q", str(base), args.base],
                        cwd=REPO, check=True)
+        new_src = REPO / "src"
+        if args.new is not None:
+            new = tmp / "new"
+            trees.append(new)
+            subprocess.run(["git", "worktree", "add", "--detach", "-q", str(new), args.new],
+                           cwd=REPO, check=True)
+            new_src = new / "src"
         try:
             versions = {"base": (base / "src", tmp / "cache-base"),
-                        "new": (REPO / "src", tmp / "cache-new")}
+                        "new": (new_src, tmp / "cache-new")}
             for src, cache in versions.values():  # compile once, outside the timed rounds
                 cache.mkdir()
                 _probe(src, cache)
@@ -83,9 +94,11 @@ def main() -> None:
                 for name, (src, cache) in versions.items():
                     rounds[name].append(_probe(src, cache))
         finally:
-            subprocess.run(["git", "worktree", "remove", "--force", str(base)], cwd=REPO,
-                           check=False)
-    print(f"base {args.base} against the working tree, {max(3, args.rounds)} interleaved rounds "
+            for tree in trees:
+                subprocess.run(["git", "worktree", "remove", "--force", str(tree)], cwd=REPO,
+                               check=False)
+    against = "the working tree" if args.new is None else args.new
+    print(f"base {args.base} against {against}, {max(3, args.rounds)} interleaved rounds "
           f"(load average {os.getloadavg()[0]:.2f})")
     print(f"{'path':30s} {'base':>10s} {'new':>10s} {'ratio base/new':>15s}")
     for path in rounds["base"][0]:
