@@ -64,7 +64,9 @@ def test_cli_run_writes_outputs(tmp_path, capsys):
     summary = json.loads((out / "summary.json").read_text())
     assert summary["integrator"] == "rk4" and summary["t_final"] == pytest.approx(1.0)
     assert set(summary["final"]) == {"e_x", "e_v", "e_qr", "e_wr", "e_q1", "e_w1", "e_q2", "e_w2"}
-    assert (out / "run.h5").exists() and (out / "figure2_errors.pdf").exists()
+    # the CLI writes PNG figures only (vector PDFs with --pdf, tests/test_figure_formats.py)
+    assert (out / "run.h5").exists() and (out / "figure2_errors.png").exists()
+    assert not list(out.glob("*.pdf"))
     assert "final errors" in capsys.readouterr().out
 
 
@@ -146,14 +148,13 @@ def test_reproduce_writes_both_presets_in_parallel_as_serially(tmp_path, capsys,
     assert "final errors at t = T" in table and "paper-physical" in table
     serial_jobs = []  # the same runs written in this process (archives only: figures are slow)
     monkeypatch.setattr(cli, "_write_runs", lambda jobs: serial_jobs.append(jobs) or [
-        cli._write_run(result, out, False) for result, out, _ in jobs])
+        cli._write_run(result, out, ()) for result, out, _ in jobs])
     assert main(["reproduce", "--out", str(tmp_path / "serial"), "--quiet"]) == 0
     assert capsys.readouterr().out == table and len(serial_jobs) == 1
     for preset in ("paper", "paper-physical"):
         a, b = tmp_path / "parallel" / preset, tmp_path / "serial" / preset
-        assert {"run.h5", "summary.json", "figure2_errors.png", "figure2_errors.pdf",
-                "figure2_errors_log.png", "figure2_errors_log.pdf", "figure3_paths.png",
-                "figure3_paths.pdf", "tensions.png", "tensions.pdf"} == {p.name for p in a.iterdir()}
+        assert {"run.h5", "summary.json", "figure2_errors.png", "figure2_errors_log.png",
+                "figure3_paths.png", "tensions.png"} == {p.name for p in a.iterdir()}
         assert (a / "summary.json").read_text() == (b / "summary.json").read_text()
         ra, rb = tl.load_result(a / "run.h5"), tl.load_result(b / "run.h5")
         for name in ("t", "state", "inputs", "tensions", "error_array"):

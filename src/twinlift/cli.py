@@ -56,13 +56,16 @@ def build_parser(requested: str | None = None) -> argparse.ArgumentParser:
                        "summary.json, run.h5")
     p.add_argument("--out", type=Path, default=Path("out/reproduce"), help="output folder")
     p.add_argument("--quiet", action="store_true", help="print only the table")
+    _add_pdf_option(p)
     add_force_option(p)
 
     p = sub.add_parser("run", help="simulate a scenario file (or a preset)")
     p.add_argument("scenario", nargs="?", type=Path, help="scenario TOML file")
     p.add_argument("--preset", help="use a preset instead of a file")
     p.add_argument("--out", type=Path, default=None, help="output folder (default out/<name>)")
-    p.add_argument("--no-figures", action="store_true", help="skip the figures")
+    figures = p.add_mutually_exclusive_group()
+    figures.add_argument("--no-figures", action="store_true", help="skip the figures")
+    _add_pdf_option(figures)
     p.add_argument("--quiet", action="store_true")
     add_force_option(p)
     _add_overrides(p)
@@ -92,6 +95,23 @@ def build_parser(requested: str | None = None) -> argparse.ArgumentParser:
 # ------------------------------------------------------------------------------------------
 
 
+def _add_pdf_option(p) -> None:
+    """``--pdf``: vector PDFs besides the PNG figures (``p``: a parser or an argument group)."""
+    p.add_argument("--pdf", action="store_true",
+                   help="also write every figure as a vector PDF (default: PNG only, 150 dpi; "
+                   "PDFs take about as long again)")
+
+
+def _figure_formats(pdf: bool) -> tuple[str, ...]:
+    """The figure formats the CLI writes: PNG, and PDF with ``--pdf``."""
+    return ("png", "pdf") if pdf else ("png",)
+
+
+def _figures_note(formats: Sequence[str]) -> str:
+    """``figures (PNG)`` or ``figures (PNG and PDF)`` for the closing line of a command."""
+    return "figures (" + " and ".join(f.upper() for f in formats) + ")"
+
+
 def add_force_option(p: argparse.ArgumentParser) -> None:
     """``--force``: the only way to overwrite a result folder of an earlier run."""
     p.add_argument("--force", action="store_true",
@@ -116,17 +136,21 @@ def refuse_overwrite(command: str, folder: Path, marker: str, force: bool) -> No
                         f"to overwrite or --out another folder", field="--out")
 
 
-def _write_run(result, out: Path, figures: bool) -> dict:
-    """Archive, summary and figures of one run into ``out``; returns the summary."""
+def _write_run(result, out: Path, formats: Sequence[str] = ()) -> dict:
+    """Archive, summary and figures of one run into ``out``; returns the summary.
+
+    ``formats``: the figure formats (``("png",)``, ``("png", "pdf")``); empty: no figures.
+    """
     out.mkdir(parents=True, exist_ok=True)
     result.save(out / "run.h5")
     summary = result.summary()
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    if figures and result.t.size > 1:
+    if formats and result.t.size > 1:
         from twinlift.viz.plots import model_figures, paper_figures
 
-        paper_figures(result, out)
-        model_figures(result, out)  # tensions; cable stretch, thrust, attitude errors if recorded
+        paper_figures(result, out, formats=formats)
+        # tensions; cable stretch, thrust, attitude errors if recorded
+        model_figures(result, out, formats=formats)
     return summary
 
 
@@ -181,7 +205,8 @@ def cmd_reproduce(args) -> int:
         results[preset] = result
     # the runs take milliseconds; writing the figures (matplotlib) takes seconds per preset:
     # one process per preset, as many at a time as there are cores
-    jobs = [(results[p], args.out / p, True) for p in presets]
+    formats = _figure_formats(args.pdf)
+    jobs = [(results[p], args.out / p, formats) for p in presets]
     summaries = dict(zip(presets, _write_runs(jobs), strict=True))
     for preset, result in results.items():
         if not result.ok:
@@ -189,17 +214,16 @@ def cmd_reproduce(args) -> int:
             status = EXIT_FAILED_RUN
     print(_final_error_table(summaries))
     if not args.quiet:
-        print(f"figures, run.h5 and summary.json in {args.out}/<preset>/")
+        print(f"{_figures_note(formats)}, run.h5 and summary.json in {args.out}/<preset>/")
     return status
 
 
 def _write_runs(jobs: list[tuple]) -> list[dict]:
-    """:func:`_write_run` of each ``(result, out, figures)``, in parallel processes when there
+    """:func:`_write_run` of each ``(result, out, formats)``, in parallel processes when there
     are several jobs and cores; the summaries in the order of ``jobs``.
 
-    Forked workers start at once but forking a process that runs other threads can deadlock the
-    child, so a process with more than one thread (tests calling ``main`` in-process after
-    parallel kernels, say) spawns fresh interpreters instead.
+    Forked workers start at once (nothing to import again); a process that may hold a lock in
+    another thread (see :func:`_fork_is_safe`) spawns fresh interpreters instead.
     """
     import multiprocessing
     import os
@@ -208,14 +232,32 @@ def _write_runs(jobs: list[tuple]) -> list[dict]:
     workers = min(len(jobs), os.cpu_count() or 1)
     if workers < 2:
         return [_write_run(*job) for job in jobs]
-    try:
-        single_threaded = len(os.listdir("/proc/self/task")) == 1
-    except OSError:
-        single_threaded = False
-    method = "fork" if single_threaded and "fork" in multiprocessing.get_all_start_methods() \
-        else "spawn"
+    method = "fork" if _fork_is_safe() else "spawn"
     with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context(method)) as pool:
         return list(pool.map(_write_run, *zip(*jobs, strict=True)))
+
+
+def _fork_is_safe() -> bool:
+    """Whether a forked child of this process cannot deadlock on a lock another thread held.
+
+    False with a Python thread besides the main one (a Dask or progress-bar thread, a test's
+    thread) or once a Numba parallel kernel has started its thread pool (tests calling ``main``
+    in-process after parallel kernels, say). The native threads that NumPy's and SciPy's
+    OpenBLAS start at import do not count: OpenBLAS stops them around ``fork``
+    (``pthread_atfork``), which is what makes NumPy programs forkable at all.
+    """
+    import multiprocessing
+
+    if "fork" not in multiprocessing.get_all_start_methods() or threading.active_count() != 1:
+        return False
+    numba = sys.modules.get("numba")
+    if numba is None:
+        return True
+    try:
+        numba.threading_layer()
+    except ValueError:  # "not initialized": no parallel kernel has run in this process
+        return True
+    return False
 
 
 def _sigterm_as_ctrl_c(command):
@@ -269,7 +311,8 @@ def cmd_run(args, received) -> int:
     if not args.quiet:
         for note in notes:
             print(f"note: {note}")
-    summary = _write_run(result, out, figures=not args.no_figures)
+    formats = () if args.no_figures else _figure_formats(args.pdf)
+    summary = _write_run(result, out, formats)
     print(_final_error_table({scenario.name: summary}))
     for event in result.events:
         if not event.fatal and not args.quiet:
@@ -283,7 +326,9 @@ def cmd_run(args, received) -> int:
               f"(partial result saved in {out})", file=sys.stderr)
         return EXIT_FAILED_RUN
     if not args.quiet:
-        print(f"run.h5, summary.json and figures in {out}/")
+        written = f"run.h5, summary.json and {_figures_note(formats)}" if formats and \
+            result.t.size > 1 else "run.h5 and summary.json (no figures)"
+        print(f"{written} in {out}/")
     return EXIT_OK
 
 

@@ -25,6 +25,8 @@ from .axes import (
     _unit,
 )
 from .style import (
+    DEFAULT_FORMATS,
+    _check_formats,
     _new_figure,
     _save,
     _style,
@@ -96,6 +98,9 @@ def _build_compare(results: Sequence[Any], labels: Sequence[str],
 
 def compare_runs(results: Sequence[Any], labels: Sequence[str], path_stem: str | Path,
                  keys: Sequence[str] = ("e_x", "e_qr", "e_q1"), *,
-                 title: str | None = None) -> list[Path]:
-    """Write a comparison of several runs' error norms (log y, one panel per key)."""
-    return _save(_build_compare(results, labels, keys, title=title), path_stem)
+                 title: str | None = None,
+                 formats: Sequence[str] = DEFAULT_FORMATS) -> list[Path]:
+    """Write a comparison of several runs' error norms (log y, one panel per key) as PNG and
+    PDF (or the ``formats`` asked for); returns the paths in the order of ``formats``."""
+    formats = _check_formats(formats)
+    return _save(_build_compare(results, labels, keys, title=title), path_stem, formats)

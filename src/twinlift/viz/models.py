@@ -27,9 +27,11 @@ from .axes import (
 )
 from .style import (
     BLUE,
+    DEFAULT_FORMATS,
     GOLD,
     GREEN,
     RED,
+    _check_formats,
     _new_figure,
     _save,
     _style,
@@ -91,9 +93,12 @@ def _build_tension(result: Any, *, title: str | None = None) -> Figure:
     return fig
 
 
-def tension_plot(result: Any, path_stem: str | Path, *, title: str | None = None) -> list[Path]:
-    """Write the cable-tension plot as PNG and PDF; returns the paths."""
-    return _save(_build_tension(result, title=title), path_stem)
+def tension_plot(result: Any, path_stem: str | Path, *, title: str | None = None,
+                 formats: Sequence[str] = DEFAULT_FORMATS) -> list[Path]:
+    """Write the cable-tension plot as PNG and PDF (or the ``formats`` asked for); returns the
+    paths in the order of ``formats``."""
+    formats = _check_formats(formats)
+    return _save(_build_tension(result, title=title), path_stem, formats)
 
 
 # --------------------------------------------------------------------------- model-specific
@@ -279,12 +284,16 @@ def _build_cable_stretch(result: Any, *, title: str | None = None,
 
 
 def cable_stretch_plot(result: Any, path_stem: str | Path, *, title: str | None = None,
-                       stiffness: float | None = None) -> list[Path]:
-    """Write the cable-stretch plot (elastic runs) as PNG and PDF; returns the paths.
+                       stiffness: float | None = None,
+                       formats: Sequence[str] = DEFAULT_FORMATS) -> list[Path]:
+    """Write the cable-stretch plot (elastic runs) as PNG and PDF (or the ``formats`` asked
+    for); returns the paths in the order of ``formats``.
 
     See :func:`_build_cable_stretch`; raises ValueError for a run without ``result.cables``.
     """
-    return _save(_build_cable_stretch(result, title=title, stiffness=stiffness), path_stem)
+    formats = _check_formats(formats)
+    return _save(_build_cable_stretch(result, title=title, stiffness=stiffness), path_stem,
+                 formats)
 
 
 def _thrust_angle_deg(u: np.ndarray, f: np.ndarray) -> np.ndarray:
@@ -368,12 +377,15 @@ def _build_thrust(result: Any, *, title: str | None = None, log: bool | None = N
 
 
 def thrust_plot(result: Any, path_stem: str | Path, *, title: str | None = None,
-                log: bool | None = None) -> list[Path]:
-    """Write the commanded-vs-applied thrust plot (attitude layer) as PNG and PDF.
+                log: bool | None = None,
+                formats: Sequence[str] = DEFAULT_FORMATS) -> list[Path]:
+    """Write the commanded-vs-applied thrust plot (attitude layer) as PNG and PDF (or the
+    ``formats`` asked for); returns the paths in the order of ``formats``.
 
     See :func:`_build_thrust`; raises ValueError for a run without ``result.applied_forces``.
     """
-    return _save(_build_thrust(result, title=title, log=log), path_stem)
+    formats = _check_formats(formats)
+    return _save(_build_thrust(result, title=title, log=log), path_stem, formats)
 
 
 def _build_attitude_errors(result: Any, *, title: str | None = None,
@@ -427,13 +439,16 @@ def _build_attitude_errors(result: Any, *, title: str | None = None,
 
 
 def attitude_error_plot(result: Any, path_stem: str | Path, *, title: str | None = None,
-                        log: bool = True) -> list[Path]:
-    """Write the attitude-error plot (attitude layer) as PNG and PDF; returns the paths.
+                        log: bool = True,
+                        formats: Sequence[str] = DEFAULT_FORMATS) -> list[Path]:
+    """Write the attitude-error plot (attitude layer) as PNG and PDF (or the ``formats``
+    asked for); returns the paths in the order of ``formats``.
 
     See :func:`_build_attitude_errors`; raises ValueError for a run without
     ``result.attitude_errors``.
     """
-    return _save(_build_attitude_errors(result, title=title, log=log), path_stem)
+    formats = _check_formats(formats)
+    return _save(_build_attitude_errors(result, title=title, log=log), path_stem, formats)
 
 
 #: model_figures: file stem -> (writer, optional series the figure needs, or None for all runs)
@@ -453,12 +468,15 @@ def applicable_figures(result: Any) -> list[str]:
             if needs is None or getattr(result, needs, None) is not None]
 
 
-def model_figures(result: Any, out_dir: str | Path) -> dict[str, list[Path]]:
+def model_figures(result: Any, out_dir: str | Path, *,
+                  formats: Sequence[str] = DEFAULT_FORMATS) -> dict[str, list[Path]]:
     """Write every model figure that applies to the run (see :func:`applicable_figures`)
     into ``out_dir`` (created if missing) as ``tensions.{png,pdf}``,
-    ``cable_stretch.{png,pdf}``, ``thrust.{png,pdf}`` and ``attitude_errors.{png,pdf}``.
-    Returns ``{name: [png_path, pdf_path]}`` for the figures written."""
+    ``cable_stretch.{png,pdf}``, ``thrust.{png,pdf}`` and ``attitude_errors.{png,pdf}``, each
+    in the ``formats`` asked for (default both). Returns ``{name: [paths in the order of
+    formats]}`` for the figures written; ValueError for an unknown format (nothing written)."""
+    formats = _check_formats(formats)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    return {name: MODEL_FIGURES[name][0](result, out / name)
+    return {name: MODEL_FIGURES[name][0](result, out / name, formats=formats)
             for name in applicable_figures(result)}

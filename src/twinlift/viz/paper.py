@@ -32,9 +32,11 @@ from .axes import (
 )
 from .style import (
     BLUE,
+    DEFAULT_FORMATS,
     GOLD,
     GREEN,
     RED,
+    _check_formats,
     _new_figure,
     _save,
     _style,
@@ -125,12 +127,16 @@ def _build_figure2(result: Any, *, log: bool = False, title: str | None = None,
 
 
 def figure2_errors(result: Any, path_stem: str | Path, *, log: bool = False,
-                   title: str | None = None, t_max: float | None = None) -> list[Path]:
-    """Write the paper's Figure 2 to ``<path_stem>.png`` and ``<path_stem>.pdf``.
+                   title: str | None = None, t_max: float | None = None,
+                   formats: Sequence[str] = DEFAULT_FORMATS) -> list[Path]:
+    """Write the paper's Figure 2 to ``<path_stem>.png`` and ``<path_stem>.pdf`` (or only the
+    ``formats`` asked for: ``"png"``, ``"pdf"``).
 
-    See :func:`_build_figure2` for the layout. Returns ``[png_path, pdf_path]``.
+    See :func:`_build_figure2` for the layout. Returns the paths in the order of ``formats``
+    (``[png_path, pdf_path]`` by default); ValueError for an unknown format.
     """
-    return _save(_build_figure2(result, log=log, title=title, t_max=t_max), path_stem)
+    formats = _check_formats(formats)
+    return _save(_build_figure2(result, log=log, title=title, t_max=t_max), path_stem, formats)
 
 
 # --------------------------------------------------------------------------- Figure 3
@@ -317,33 +323,40 @@ def _build_figure3(result: Any, *, title: str | None = None,
 
 def figure3_paths(result: Any, path_stem: str | Path, *, title: str | None = None,
                   views: Sequence[tuple[float, float]] = DEFAULT_VIEWS,
-                  rod_fractions: Sequence[float] = ROD_SNAPSHOT_FRACTIONS) -> list[Path]:
+                  rod_fractions: Sequence[float] = ROD_SNAPSHOT_FRACTIONS,
+                  formats: Sequence[str] = DEFAULT_FORMATS) -> list[Path]:
     """Write the paper's Figure 3 (3-D paths, rod and cables at ``rod_fractions`` of the run)
-    as PNG and PDF; returns the paths. See :func:`_build_figure3`."""
+    as PNG and PDF (or the ``formats`` asked for); returns the paths in the order of
+    ``formats``. See :func:`_build_figure3`."""
+    formats = _check_formats(formats)
     return _save(_build_figure3(result, title=title, views=views, rod_fractions=rod_fractions),
-                 path_stem)
+                 path_stem, formats)
 
 
 # --------------------------------------------------------------------------- bundles
 
 
-def paper_figures(result: Any, out_dir: str | Path, *, log: bool = False) -> dict[str, list[Path]]:
+def paper_figures(result: Any, out_dir: str | Path, *, log: bool = False,
+                  formats: Sequence[str] = DEFAULT_FORMATS) -> dict[str, list[Path]]:
     """Write ``figure2_errors.{png,pdf}`` (the paper's linear axes, or log with ``log=True``),
     its log-scale companion ``figure2_errors_log.{png,pdf}`` (the error norms on semilogy
     axes, where the convergence to 1e-3 … 1e-11 is visible) and ``figure3_paths.{png,pdf}``
-    into ``out_dir`` (created if missing). Returns ``{"figure2_errors": [...],
-    "figure2_errors_log": [...], "figure3_paths": [...]}``."""
+    into ``out_dir`` (created if missing), each in the ``formats`` asked for (default both).
+    Returns ``{"figure2_errors": [...], "figure2_errors_log": [...], "figure3_paths": [...]}``,
+    each list in the order of ``formats``; ValueError for an unknown format (nothing written)."""
+    formats = _check_formats(formats)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     return {
         "figure2_errors": figure2_errors(
             result, out / "figure2_errors", log=log,
-            title=_titled("Figure 2: configuration errors and control magnitude", result)),
+            title=_titled("Figure 2: configuration errors and control magnitude", result),
+            formats=formats),
         "figure2_errors_log": figure2_errors(
             result, out / "figure2_errors_log", log=True,
             title=_titled("Figure 2, log scale: configuration errors and control magnitude",
-                          result)),
+                          result), formats=formats),
         "figure3_paths": figure3_paths(
             result, out / "figure3_paths",
-            title=_titled("Figure 3: load and quadrotor positions", result)),
+            title=_titled("Figure 3: load and quadrotor positions", result), formats=formats),
     }

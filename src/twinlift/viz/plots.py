@@ -3,7 +3,8 @@
 Every public function takes a *duck-typed* result object (nothing from
 ``twinlift`` is imported here), builds a :class:`matplotlib.figure.Figure`
 directly (no ``pyplot``, so no global figure registry and no backend
-switching), writes a 150-dpi PNG and a vector PDF, and releases the figure.
+switching), writes a 150-dpi PNG and a vector PDF (``formats=("png",)`` or ``("pdf",)`` for
+one of them), and releases the figure.
 
 The attributes read from a result are::
 
@@ -90,10 +91,13 @@ from .paper import (
 from .style import (
     _LOG_FLOOR_DECADES,
     BLUE,
+    DEFAULT_FORMATS,
     ERROR_UNITS,
     EVENT_COLOR,
+    FORMATS,
     GOLD,
     GREEN,
+    MINOR_TICK_MAX_DECADES,
     PNG_DPI,
     RED,
     _close,
