@@ -2,7 +2,7 @@
 and the guards' order of checks.
 
 The controller count is measured on the loop's own source: the parts are re-bound in plain
-Python with a counting ``control_terms`` (the very functions, not a model of them), and the
+Python with a counting control law (the very functions, not a model of them), and the
 sample they produce is checked against the compiled part, bit for bit.
 """
 
@@ -13,6 +13,7 @@ import warnings
 
 import numpy as np
 import pytest
+from numba import njit
 
 import twinlift as tl
 from twinlift.control import geometric
@@ -44,11 +45,11 @@ def _rebound(compiled, **bindings):
 def counted():
     calls = []
 
-    def control_terms(*args):
+    def controller_law(*args):
         calls.append(1)
-        return geometric.control_terms(*args)
+        return geometric.geometric_control(*args)
 
-    commands = _rebound(plants.full_commands, control_terms=control_terms)
+    commands = _rebound(plants.full_commands, controller_law=controller_law)
     evaluate = _rebound(plants.full_evaluate, full_commands=commands)
     slope = _rebound(plants.full_slope, full_commands=commands)
     advance = _rebound(loop.advance_for(FULL), plant_slope=slope,
@@ -123,3 +124,47 @@ def test_fault_after_record_divergence_wins_over_separation():
     assert fault_after_record(err, 8.0, 1.0, 0.5) == (EV_DIVERGED, 4, 9.0)
     assert fault_after_record(err, 10.0, 1.0, 0.5) == (EV_TOO_CLOSE, 0, 0.5)
     assert fault_after_record(err, 10.0, 0.0, 0.5) == (0, 0, 0.0)  # 0: no separation guard
+
+
+@njit(cache=True)
+def _same_as_geometric(model, x, xd, qd, err, with_errors):
+    """The geometric law through another entry point: the plumbing test's control law."""
+    return geometric.geometric_control(model, x, xd, qd, err, with_errors)
+
+
+@njit(cache=True)
+def _hover_thrust(model, x, xd, qd, err, with_errors):
+    """Each quadrotor holds (m_Q + m_r/2) g straight up; every error norm reads 0."""
+    p = model.p_ctrl
+    up = (p[0] + 0.5 * p[1]) * p[5]
+    if with_errors:
+        for i in range(8):
+            err[i] = 0.0
+    return (0.0, 0.0, up), (0.0, 0.0, up), 1.0, 1.0
+
+
+@pytest.mark.parametrize("preset, duration", [("paper", 0.5), ("paper-full", 0.2)])
+def test_a_control_law_plugs_into_every_plant(monkeypatch, preset, duration):
+    """A law registered in engine.controllers runs through the same loop (bound copies of the
+    plant): the geometric law under another name gives the same bits; a hover law gives its
+    own thrust at every sample."""
+    import dataclasses
+
+    from twinlift.engine import controllers
+    from twinlift.engine.series import run_series
+
+    monkeypatch.setitem(controllers.CONTROLLERS, "same-as-geometric", (_same_as_geometric, None))
+    monkeypatch.setitem(controllers.CONTROLLERS, "hover-thrust", (_hover_thrust, None))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        sc = tl.Scenario.preset(preset).replace({"solver.duration": duration})
+        prep = compile_scenario(sc)
+    reference = run_series(sc, prep, False)
+    same = run_series(sc, dataclasses.replace(prep, controller="same-as-geometric"), False)
+    for name in ("state", "inputs", "tensions", "error_array"):
+        assert np.array_equal(getattr(same, name), getattr(reference, name)), name
+    hover = run_series(sc, dataclasses.replace(prep, controller="hover-thrust"), False)
+    p = sc.controller_params.to_array()
+    assert np.all(hover.inputs[:, :, 2] == (p[0] + 0.5 * p[1]) * p[5])
+    assert np.all(hover.inputs[:, :, :2] == 0.0) and not np.array_equal(hover.state,
+                                                                         reference.state)

@@ -83,6 +83,7 @@ from twinlift.engine.compile import (
     initial_full_state,
     project_initial_state,
 )
+from twinlift.engine.controllers import uses_reduced_plant
 from twinlift.engine.lanes import (  # noqa: F401  (LANES, lane_version: re-exported)
     LANES,
     lane_version,
@@ -424,7 +425,7 @@ def numba_threads(threads: int | None):
 def lanes_apply(problem: BatchProblem) -> bool:
     """Whether the structure-of-arrays fast path runs this problem (explicit Euler, exact
     feed-forward, no per-sample random disturbance channel); else the scenario-per-thread one."""
-    return (plant_of(problem.compiled.model) is REDUCED and problem.method == INT_EULER
+    return (plant_of(problem.compiled) is REDUCED and problem.method == INT_EULER
             and problem.ff_mode == FF_EXACT and not problem.random_channel.any())
 
 
@@ -473,7 +474,7 @@ def run_arrays(problem: BatchProblem, arrays: BatchArrays, *, parallel: bool = T
         imetrics[rows] = im
         return metrics, imetrics, traces
     model0 = problem.compiled.model
-    plant = plant_of(model0)
+    plant = plant_of(problem.compiled)
     sig0 = Signals(problem.xd, problem.qd, problem.shared_dist, problem.ref_stride,
                    problem.random_channel, problem.hold, problem.nominal_bound,
                    problem.channel_seed, np.int64(0))
@@ -489,7 +490,7 @@ def run_arrays(problem: BatchProblem, arrays: BatchArrays, *, parallel: bool = T
 def plant_initial_states(problem: BatchProblem, arrays: BatchArrays) -> np.ndarray:
     """(N, 24) or (N, 48): each row's initial state of the plant that runs the batch, as
     :func:`twinlift.simulate` would start that row's scenario."""
-    if plant_of(problem.compiled.model) is REDUCED:
+    if uses_reduced_plant(problem.compiled.model):
         return arrays.x0
     sc, prep = problem.scenario, problem.compiled
     return np.ascontiguousarray([

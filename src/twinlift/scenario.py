@@ -31,7 +31,13 @@ from pydantic import Field, StrictBool, ValidationError, model_validator
 from twinlift._toml import dumps_model
 from twinlift.disturbances import Disturbance
 from twinlift.errors import ScenarioError, malformed_toml, scenario_error_from
-from twinlift.layout import FEEDFORWARD_MODES, INTEGRATORS, STATE_FIELDS, STATE_SIZE
+from twinlift.layout import (
+    CONTROLLER_KINDS,
+    FEEDFORWARD_MODES,
+    INTEGRATORS,
+    STATE_FIELDS,
+    STATE_SIZE,
+)
 from twinlift.params import (
     ControllerParams,
     Direction,
@@ -73,8 +79,10 @@ class InitialState(Frozen):
 
 
 class ControllerOptions(Frozen):
-    """Options of the geometric controller (``docs/equations.md`` §4)."""
+    """The control law and its options (the geometric controller: ``docs/equations.md`` §4)."""
 
+    kind: Literal[CONTROLLER_KINDS] = Field(  # type: ignore[valid-type]
+        "geometric", description="control law: geometric (the paper's)")
     feedforward: Literal["exact", "no-cable-acceleration", "none"] = Field(
         "exact", description="exact ω̃_j and ω̃_j'; drop ω̃_j'; or drop both")
     min_cable_force: PositiveReal = Field(

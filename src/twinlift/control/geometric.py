@@ -262,6 +262,19 @@ def error_norms_into(terms, out):
     out[7] = norm(terms.C2.e_w)
 
 
+@njit(cache=True, nogil=True)
+def geometric_control(model, x, xd, qd, err, with_errors):
+    """The paper's controller as a control law of the engine (``twinlift.engine.controllers``):
+    ``(u_1, u_2, n_1, n_2)`` — the thrust forces (N) and the desired cable-force magnitudes
+    ``|μ̃_j|`` (N) — from the measured reduced state ``x`` (24,) and the reference rows ``xd``,
+    ``qd`` (5, 3), with the parameters, gains and feed-forward mode of ``model``; the eight error
+    norms go into ``err`` (8,) when ``with_errors``."""
+    terms = control_terms(x, xd, qd, model.p_ctrl, model.gains, model.ff_mode)
+    if with_errors:
+        error_norms_into(terms, err)
+    return terms.C1.u, terms.C2.u, terms.C1.n, terms.C2.n
+
+
 def control_terms_dict(x, xd, qd, params, gains, ff_mode=FF_EXACT) -> dict[str, object]:
     """All intermediates as a flat dict keyed like the conformance vectors (``"L0.e_x"``,
     ``"C.u_1"``, ...): 3-vectors as (3,) arrays, scalars as floats. For tests and inspection."""

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from twinlift.control.attitude import desired_attitude
-from twinlift.control.geometric import control_terms
+from twinlift.engine.controllers import controller_data, law_of
 from twinlift.engine.structs import Model, Options, Signals
 from twinlift.errors import InitialStateProjectedWarning
 from twinlift.layout import (
@@ -78,6 +78,7 @@ class Compiled:
     model: Model | None = None
     options: Options | None = None
     signals: Signals | None = None
+    controller: str = "geometric"  # the control law ([controller] kind)
 
     @property
     def n_steps(self) -> int:
@@ -112,13 +113,14 @@ def compile_scenario(sc: Scenario, *, warn: bool = True) -> Compiled:
     model = Model(plant, bool(sc.attitude.enabled),
                   bool(sc.cable.tension_only and plant == MODEL_ELASTIC), params, p_ctrl, gains,
                   sc.controller.feedforward_code, float(cable_k), float(cable_c),
-                  sc.attitude.to_array(), np.array(sc.params.J_Q, dtype=float))
+                  sc.attitude.to_array(), np.array(sc.params.J_Q, dtype=float),
+                  controller_data(sc))
     options = Options(solver.integrator_code, float(solver.dt), int(n_steps),
                       float(sc.controller.min_cable_force), float(solver.divergence_limit),
                       float(solver.min_separation))
     signals = shared_signals(xd, qd, dist, ref_stride)
     return Compiled(x0, t, ref_stride, xd, qd, dist, params, gains, p_ctrl, model, options,
-                    signals)
+                    signals, sc.controller.kind)
 
 
 def shared_signals(xd: np.ndarray, qd: np.ndarray, dist: np.ndarray, stride: int) -> Signals:
@@ -142,14 +144,16 @@ def initial_full_state(sc: Scenario, prep: Compiled, *, x0: np.ndarray | None = 
     params = prep.params if params is None else params
     p_ctrl = prep.p_ctrl if p_ctrl is None else p_ctrl
     gains = prep.gains if gains is None else gains
-    terms = control_terms(x0, prep.xd[0], prep.qd[0], p_ctrl, gains,
-                          sc.controller.feedforward_code)
+    law = law_of(prep.controller)
+    u_1, u_2, _, _ = law(prep.model._replace(p_ctrl=np.asarray(p_ctrl, dtype=float),
+                                             gains=np.asarray(gains, dtype=float)),
+                         x0, prep.xd[0], prep.qd[0], np.empty(8), False)
     X = np.zeros(FULL_SIZE)
     if sc.model == "elastic":
         k, _ = sc.cable.stiffness_and_damping(float(params[P_M_Q]))
         L_c = float(params[P_L_C])
         if sc.cable.start == "static":
-            T = solve_tensions(x0, terms.C1.u, terms.C2.u, params)
+            T = solve_tensions(x0, u_1, u_2, params)
             if sc.cable.tension_only:  # a unilateral cable cannot start compressed
                 T = (max(T[0], 0.0), max(T[1], 0.0))
             lengths = (L_c + T[0] / k, L_c + T[1] / k)
@@ -160,7 +164,7 @@ def initial_full_state(sc: Scenario, prep: Compiled, *, x0: np.ndarray | None = 
         X[:STATE_SIZE] = x0
     if sc.attitude.enabled:
         b1d = np.array(sc.attitude.b1d) / np.linalg.norm(sc.attitude.b1d)
-        for j, u in ((1, terms.C1.u), (2, terms.C2.u)):
+        for j, u in ((1, u_1), (2, u_2)):
             R = np.empty((3, 3))
             desired_attitude(u, (b1d[0], b1d[1], b1d[2]), R)
             start = F_R_1 + 12 * (j - 1)

@@ -39,7 +39,7 @@ from twinlift.control.attitude import (
     desired_attitude,
     desired_rates_backward,
 )
-from twinlift.control.geometric import control_terms, error_norms_into
+from twinlift.control.geometric import geometric_control
 from twinlift.engine.structs import Plant, Sample, Workspace
 from twinlift.events import EV_HEADING_SINGULAR, EV_THRUST_SINGULAR
 from twinlift.geometry import (
@@ -101,6 +101,9 @@ from twinlift.models.reduced import (
     solve_tensions_disturbed,
 )
 
+#: the control law the plants call (``twinlift.engine.controllers`` binds others in copies)
+controller_law = geometric_control
+
 
 @njit(cache=True, nogil=True)
 def new_workspace(n_state, given):
@@ -120,15 +123,12 @@ def new_workspace(n_state, given):
 @njit(cache=True, nogil=True)
 def reduced_evaluate(model, opts, X, xd_row, qd_row, dist_row, ws):
     """Controller, tensions and error norms at a reduced state ``X`` (24,)."""
-    terms = control_terms(X, xd_row, qd_row, model.p_ctrl, model.gains, model.ff_mode)
-    u_1 = terms.C1.u
-    u_2 = terms.C2.u
+    u_1, u_2, n_1, n_2 = controller_law(model, X, xd_row, qd_row, ws.err, True)
     force_r, torque_r, _, _ = disturbance_terms(X, dist_row)
     T_1, T_2 = solve_tensions_disturbed(X, u_1, u_2, model.p_plant, force_r, torque_r)
-    error_norms_into(terms, ws.err)
     store(ws.forces[0], 0, u_1)
     store(ws.forces[1], 0, u_2)
-    return Sample(terms.C1.n, terms.C2.n, u_1, u_2, T_1, T_2, 0, 0, 0.0)
+    return Sample(n_1, n_2, u_1, u_2, T_1, T_2, 0, 0, 0.0)
 
 
 @njit(cache=True, nogil=True)
@@ -142,10 +142,7 @@ def reduced_slope(model, opts, X, stage, s, xd, qd, i_stage, dist_row, ws, sampl
     u_1 = sample.u_1
     u_2 = sample.u_2
     if opts.method == INT_RK4:
-        terms = control_terms(stage, xd[i_stage], qd[i_stage], model.p_ctrl, model.gains,
-                              model.ff_mode)
-        u_1 = terms.C1.u
-        u_2 = terms.C2.u
+        u_1, u_2, _, _ = controller_law(model, stage, xd[i_stage], qd[i_stage], ws.err, False)
     reduced_rhs_disturbed(stage, u_1, u_2, model.p_plant, dist_row, out)
 
 
@@ -286,17 +283,19 @@ def full_commands(model, opts, X, xd_row, qd_row, ws, at_sample):
 
     Fills ``ws.xm``, ``ws.cables``, ``ws.R_d``, ``ws.forces``, ``ws.moments``. At a sample
     (``at_sample``) the desired rates are updated from the desired-attitude history first; at an
-    RK4 stage they are used as given. Returns ``(terms, problem, index, value)``: ``problem`` is
-    0 or the event code of a singular thrust axis / heading, with the quadrotor and quantity.
+    RK4 stage they are used as given (and the error norms are not computed). Returns
+    ``(u_1, u_2, n_1, n_2, problem, index, value)``: the control law's thrust forces and desired
+    cable-force magnitudes; ``problem`` is 0 or the event code of a singular thrust axis /
+    heading, with the quadrotor and quantity.
     """
     measure(model, X, ws.xm, ws.cables)
-    terms = control_terms(ws.xm, xd_row, qd_row, model.p_ctrl, model.gains, model.ff_mode)
+    u_1, u_2, n_1, n_2 = controller_law(model, ws.xm, xd_row, qd_row, ws.err, at_sample)
     problem = 0
     index = 0
     value = 0.0
     att = model.att
     for j in range(1, 3):
-        u = terms.C1.u if j == 1 else terms.C2.u
+        u = u_1 if j == 1 else u_2
         if not model.attitude_on:
             store(ws.forces[j - 1], 0, u)
             continue
@@ -314,23 +313,22 @@ def full_commands(model, opts, X, xd_row, qd_row, ws, at_sample):
             _attitude_command(model, X, j, u, ws)
     if model.attitude_on and at_sample and problem == 0:
         _update_rates(model, opts, ws)
-        _attitude_command(model, X, 1, terms.C1.u, ws)
-        _attitude_command(model, X, 2, terms.C2.u, ws)
-    return terms, problem, index, value
+        _attitude_command(model, X, 1, u_1, ws)
+        _attitude_command(model, X, 2, u_2, ws)
+    return u_1, u_2, n_1, n_2, problem, index, value
 
 
 @njit(cache=True, nogil=True)
 def full_evaluate(model, opts, X, xd_row, qd_row, dist_row, ws):
     """Controller (once), attitude layer, tensions and error norms at a full state ``X`` (48,);
     the plant's slope at ``X`` goes into ``ws.slopes[0]`` (its tensions are the sample's)."""
-    terms, problem, index, value = full_commands(model, opts, X, xd_row, qd_row, ws, True)
+    u_1, u_2, n_1, n_2, problem, index, value = full_commands(model, opts, X, xd_row, qd_row,
+                                                              ws, True)
     T_1 = 0.0
     T_2 = 0.0
     if problem == 0:
         T_1, T_2 = plant_rhs(model, X, ws.forces, ws.moments, dist_row, ws.slopes[0])
-        error_norms_into(terms, ws.err)
-    return Sample(terms.C1.n, terms.C2.n, terms.C1.u, terms.C2.u, T_1, T_2, problem, index,
-                  value)
+    return Sample(n_1, n_2, u_1, u_2, T_1, T_2, problem, index, value)
 
 
 @njit(cache=True, nogil=True)

@@ -13,25 +13,23 @@ import numpy as np
 
 from twinlift.engine import driver
 from twinlift.engine.compile import Compiled, initial_full_state
+from twinlift.engine.controllers import plant_for, uses_reduced_plant
 from twinlift.engine.loop import run_loop
-from twinlift.engine.plants import FULL, REDUCED, new_workspace
+from twinlift.engine.plants import new_workspace
 from twinlift.engine.record import C_N_EVENTS, new_carry, record_series
 from twinlift.events import STATUS_NAMES, decode_events, new_event_arrays
-from twinlift.layout import ERROR_SIZE, INT_REPLAY, MODEL_ELASTIC, MODEL_REDUCED, STATE_SIZE
+from twinlift.layout import ERROR_SIZE, INT_REPLAY, MODEL_ELASTIC, STATE_SIZE
 from twinlift.result import Result
 
 
-def plant_of(model) -> tuple:
-    """The plant that runs a model: the 24-slot reduced one for the paper's setup (reduced
-    model, thrust forces applied as commanded), the 48-slot full one otherwise."""
-    if model.plant == MODEL_REDUCED and not model.attitude_on:
-        return REDUCED
-    return FULL
+def plant_of(prep: Compiled):
+    """The plant that runs a compiled scenario (its model and control law)."""
+    return plant_for(prep.model, prep.controller)
 
 
 def initial_plant_state(sc, prep: Compiled) -> np.ndarray:
     """The initial state of the plant that runs ``sc``: (24,) or (48,)."""
-    if plant_of(prep.model) is REDUCED:
+    if uses_reduced_plant(prep.model):
         return prep.x0.copy()
     return initial_full_state(sc, prep)
 
@@ -51,13 +49,13 @@ def run_series(sc, prep: Compiled, progress: bool | None, *,
     """Run ``sc`` (compiled as ``prep``) and return its Result; ``given`` (n, 48): replay those
     states (one per sample) instead of integrating."""
     model, opts, sig = prep.model, prep.options, prep.signals
-    plant = plant_of(model)
+    plant = plant_of(prep)
     if given is None:
         X = initial_plant_state(sc, prep)
         n = opts.n_steps + 1
         ws = new_workspace(X.size, np.zeros((0, X.size)))
     else:
-        plant = FULL
+        plant = plant_for(model, prep.controller, full=True)
         given = np.ascontiguousarray(given, dtype=float)
         n = given.shape[0]
         X = given[0].copy() if n else np.zeros(given.shape[1])

@@ -1,0 +1,72 @@
+"""The control laws a scenario selects with ``[controller] kind``, and the plants that run them.
+
+A control law is one compiled function ``law(model, x, xd, qd, err, with_errors) ->
+(u_1, u_2, n_1, n_2)``: the thrust forces (N, world frame) and a magnitude each whose fall below
+``controller.min_cable_force`` stops the run (the geometric law: the desired cable forces
+``|μ̃_j|``), from the measured reduced state ``x`` (24,) and the reference rows ``xd``, ``qd``
+(5, 3) at that instant; with ``with_errors`` it writes the eight error norms of §4 into ``err``.
+Its parameters are ``model.p_ctrl`` (what the controller believes), ``model.gains`` and
+``model.ctrl`` (the law's own data, e.g. a gain matrix), which :func:`controller_data` builds
+from the scenario once.
+
+The plants (:mod:`twinlift.engine.plants`) call the law by the global name ``controller_law``;
+:func:`plant_for` returns the plant with another law bound in compiled copies
+(:mod:`twinlift.engine.specialise`), so every runner — ``simulate``, batches, sweeps — runs every
+law through the same loop.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from twinlift.control.geometric import geometric_control
+from twinlift.engine import plants
+from twinlift.engine.specialise import bound_copy
+from twinlift.engine.structs import Plant
+from twinlift.layout import CONTROLLER_KINDS, MODEL_REDUCED
+
+#: kind -> (compiled law, data builder ``scenario -> 1-D array`` or None for no data)
+CONTROLLERS: dict[str, tuple[Callable, Callable | None]] = {
+    "geometric": (geometric_control, None),
+}
+assert set(CONTROLLERS) == set(CONTROLLER_KINDS), "layout.CONTROLLER_KINDS and CONTROLLERS"
+
+
+def controller_data(scenario) -> np.ndarray:
+    """The law's own data for ``scenario`` (``Model.ctrl``); empty when it has none."""
+    _, build = CONTROLLERS[scenario.controller.kind]
+    if build is None:
+        return np.zeros(0)
+    return np.ascontiguousarray(build(scenario), dtype=float).ravel()
+
+
+def uses_reduced_plant(model) -> bool:
+    """Whether ``model`` runs on the 24-slot reduced plant: the paper's setup (reduced model,
+    thrust forces applied as commanded); everything else runs the 48-slot full plant."""
+    return model.plant == MODEL_REDUCED and not model.attitude_on
+
+
+def plant_for(model, kind: str = "geometric", *, full: bool = False) -> Plant:
+    """The plant that runs ``model`` with the control law ``kind`` (see
+    :func:`uses_reduced_plant`); ``full``: the 48-slot plant in any case (the adaptive path)."""
+    reduced = uses_reduced_plant(model) and not full
+    if kind == "geometric":
+        return plants.REDUCED if reduced else plants.FULL
+    law, _ = CONTROLLERS[kind]
+    if reduced:
+        return Plant(f"reduced_{kind}",
+                     bound_copy(plants.reduced_evaluate.py_func, kind, controller_law=law),
+                     bound_copy(plants.reduced_slope.py_func, kind, controller_law=law),
+                     plants.reduced_retract, plants.reduced_separation)
+    commands = bound_copy(plants.full_commands.py_func, kind, controller_law=law)
+    return Plant(f"full_{kind}",
+                 bound_copy(plants.full_evaluate.py_func, kind, full_commands=commands),
+                 bound_copy(plants.full_slope.py_func, kind, full_commands=commands),
+                 plants.full_retract, plants.full_separation)
+
+
+def law_of(kind: str) -> Callable:
+    """The compiled control law of ``kind``."""
+    return CONTROLLERS[kind][0]
