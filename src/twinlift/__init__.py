@@ -10,6 +10,7 @@ Public API::
     tl.plots.paper_figures(res, "out/")
     tl.certify(sc)                            # Theorem 4.1 / 6.1 quantities (analysis.certify)
     tl.simulate_batch(sc, samples=10_000, seed=1)   # metrics of many scenarios (pandas table)
+    ctrl, plant = tl.Controller.from_scenario(sc), tl.Plant.from_scenario(sc)  # docs/controller.md
 
 Equations: ``docs/equations.md`` (corrected re-derivation of the paper); errata in
 ``docs/errata.md``.
@@ -47,6 +48,10 @@ _LAZY: dict[str, str] = {
     "load_scenario": "twinlift.scenario",
     "scenario_from_toml": "twinlift.scenario",
     "simulate": "twinlift.simulate",
+    "Controller": "twinlift.controller",
+    "Command": "twinlift.controller",
+    "Plant": "twinlift.plant",
+    "State": "twinlift.state",
     "simulate_batch": "twinlift.batch",  # Dask/pandas
     "run_sweep": "twinlift.sweep",
     "load_sweep": "twinlift.sweep",

@@ -1,0 +1,156 @@
+"""The plant of a scenario as a library object: :class:`Plant` (``rhs``, ``step``).
+
+Built on the engine's compiled parts (:func:`twinlift.engine.plants.plant_rhs`, the compiled
+integrator step :func:`twinlift.engine.loop.advance_for` with the plant's retraction), so a
+Python loop of :meth:`twinlift.Controller.step` and :meth:`Plant.step` takes the very steps of
+:func:`twinlift.simulate` (``docs/controller.md``, ``docs/integrators.md``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from twinlift.engine.structs import Options, Sample, Signals
+from twinlift.errors import ScenarioError
+from twinlift.layout import F_R_1, FULL_SIZE, INTEGRATORS
+from twinlift.state import State
+
+__all__ = ["Plant"]
+
+#: the integrators Plant.step expresses with a held command
+STEP_METHODS = ("euler", "rk4-zoh")
+
+
+class Plant:
+    """The plant of a scenario: reduced (24 slots) for the paper's setup, else full (48 slots,
+    reduced or elastic plant part, with or without the attitude layer).
+
+    **Inputs.** A :class:`twinlift.Command` (or anything with ``u`` (2, 3) N, ``f`` (2,) N and
+    ``M`` (2, 3) N m). Without the attitude layer the force on quadrotor j is ``u_j`` (world
+    frame). With it, the force is ``f_j R_j e3`` with ``R_j`` the attitude *of the state being
+    differentiated* (the thrust turns with the body) and the body moment is ``M_j``.
+    """
+
+    def __init__(self, scenario, *, integrator: str | None = None):
+        from twinlift.engine.compile import compile_scenario
+        from twinlift.engine.controllers import plant_for, uses_reduced_plant
+        from twinlift.engine.series import initial_plant_state
+
+        integrator = scenario.solver.integrator if integrator is None else integrator
+        if integrator not in STEP_METHODS:
+            raise ScenarioError(
+                f"integrator = {integrator!r}: Plant.step holds the command over the step; "
+                f"allowed: {', '.join(map(repr, STEP_METHODS))} (for 'rk4' write the stages "
+                "with Plant.rhs and Controller.evaluate, docs/controller.md)",
+                field="integrator")
+        self.scenario = scenario
+        self.integrator = integrator
+        self._prep = compile_scenario(scenario, warn=False)
+        self._model = self._prep.model
+        self._engine_plant = plant_for(self._model, getattr(self._prep, "controller",
+                                                            "geometric"))
+        self.size = 24 if uses_reduced_plant(self._model) else FULL_SIZE
+        self.kind = "reduced" if self.size == 24 else "full"
+        self.plant = scenario.model
+        self._x0 = initial_plant_state(scenario, self._prep)
+        self._dist = scenario.disturbance if scenario.disturbance.active else None
+        self._ws = None
+        self._rhs_out = np.zeros(FULL_SIZE)
+
+    @classmethod
+    def from_scenario(cls, scenario, *, integrator: str | None = None) -> Plant:
+        """The plant of ``scenario``; ``integrator`` (``"euler"`` or ``"rk4-zoh"``) is the
+        scheme of :meth:`step` (default: the scenario's)."""
+        from twinlift.scenario import Scenario
+
+        if not isinstance(scenario, Scenario):
+            raise ScenarioError(f"scenario: expected a twinlift.Scenario, got "
+                                f"{type(scenario).__name__}", field="scenario")
+        return cls(scenario, integrator=integrator)
+
+    # ---------------------------------------------------------------- states
+    def initial_state(self) -> State:
+        """A fresh copy of the initial state ``simulate`` starts from: projected onto the
+        manifold, elastic cables at their static stretch, quadrotors aligned with R_jd(0)."""
+        return State(self._x0.copy(), self.kind, self.plant if self.kind == "full" else None)
+
+    def _array(self, state) -> np.ndarray:
+        a = state.to_array() if isinstance(state, State) else np.asarray(state, dtype=float)
+        if a.shape != (self.size,):
+            raise ScenarioError(f"state: shape {a.shape}; this plant's state is ({self.size},) "
+                                f"({self.kind} layout)", field="state")
+        return np.ascontiguousarray(a)
+
+    def _inputs(self, X: np.ndarray, command) -> tuple[np.ndarray, np.ndarray]:
+        """Applied forces (2, 3) N (world) and body moments (2, 3) N m at the state ``X``."""
+        u = np.asarray(command.u, dtype=float)
+        if u.shape != (2, 3):
+            raise ScenarioError(f"command.u: shape {u.shape}; allowed: (2, 3) (one state)",
+                                field="command.u")
+        if not self._model.attitude_on:
+            return np.ascontiguousarray(u), np.zeros((2, 3))
+        f = np.asarray(command.f, dtype=float)
+        M = np.asarray(command.M, dtype=float)
+        if f.shape != (2,) or M.shape != (2, 3):
+            raise ScenarioError(f"command.f, command.M: shapes {f.shape}, {M.shape}; allowed: "
+                                "(2,) and (2, 3)", field="command")
+        forces = np.empty((2, 3))
+        for j in range(2):
+            R = X[F_R_1 + 12 * j:F_R_1 + 12 * j + 9].reshape(3, 3)
+            forces[j] = f[j] * R[:, 2]  # f_j R_j e3, as the engine forms it
+        return forces, np.ascontiguousarray(M)
+
+    def _disturbance(self, times) -> np.ndarray:
+        """(len(times), 4, 3) the §6 disturbances at ``times`` (zeros when there are none)."""
+        if self._dist is None:
+            return np.zeros((len(times), 4, 3))
+        return self._dist.sample(np.asarray(times, dtype=float))
+
+    # ---------------------------------------------------------------- dynamics
+    def rhs(self, t: float, state, command) -> np.ndarray:
+        """dX/dt (n,) at time ``t`` (s) under ``command`` (inputs as in the class docstring)."""
+        from twinlift.engine.plants import plant_rhs
+
+        X = self._array(state)
+        forces, moments = self._inputs(X, command)
+        out = np.zeros(FULL_SIZE)
+        plant_rhs(self._model, X, forces, moments, self._disturbance([t])[0], out)
+        return out[:self.size]
+
+    def step(self, state, command, dt: float, t: float = 0.0) -> State:
+        """The state at ``t + dt`` from ``state`` at ``t`` (s), retracted onto the manifold.
+
+        What is held over the step (``docs/integrators.md``):
+
+        * ``euler``: the applied forces (``u_j``, or ``f_j R_j(t) e3``) and moments ``M_j``;
+        * ``rk4-zoh``: without the attitude layer ``u_j``; with it the thrust magnitudes
+          ``f_j`` and moments ``M_j`` — the applied force ``f_j R_j e3`` turns with the body
+          inside the step. Disturbances are taken at ``t``, ``t + dt/2`` and ``t + dt``.
+        """
+        from twinlift.engine.loop import advance_for
+        from twinlift.engine.plants import new_workspace, plant_rhs
+
+        dt = float(dt)
+        if not (np.isfinite(dt) and dt > 0.0):
+            raise ScenarioError(f"dt = {dt!r}: the step must be a positive number of seconds",
+                                field="dt")
+        X = self._array(state).copy()
+        if self._ws is None:
+            self._ws = new_workspace(self.size, np.zeros((0, self.size)))
+        ws = self._ws
+        ws.forces[:], ws.moments[:] = self._inputs(X, command)
+        dist = np.ascontiguousarray(self._disturbance([t, t + 0.5 * dt, t + dt]))
+        # the first slope: the full plant reads it from ws.slopes[0], the reduced one re-forms
+        # it from the sample's tensions (engine.plants)
+        first = ws.slopes[0] if self.size == FULL_SIZE else self._rhs_out
+        T_1, T_2 = plant_rhs(self._model, X, ws.forces, ws.moments, dist[0], first)
+        u_1, u_2 = (tuple(float(c) for c in ws.forces[j]) for j in range(2))
+        sample = Sample(0.0, 0.0, u_1, u_2, T_1, T_2, 0, 0, 0.0)
+        o = self._prep.options
+        opts = Options(INTEGRATORS[self.integrator], dt, o.n_steps, o.min_cable_force,
+                       o.divergence_limit, o.min_separation)
+        s = self._prep.signals  # the reference rows are read by rk4 only
+        sig = Signals(s.xd, s.qd, dist, s.stride, s.random, s.hold, s.bound, s.channel_seed,
+                      s.sample_seed)
+        advance_for(self._engine_plant)(self._model, opts, sig, X, 0, 0, dist, 0, ws, sample)
+        return State(ws.X_next.copy(), self.kind, self.plant if self.kind == "full" else None)
