@@ -1,4 +1,4 @@
-"""The ``twinlift`` command line (contract in DESIGN.md).
+"""The ``twinlift`` command line (the contract: README.md "Command line", docs/guide.md).
 
 Exit codes: 0 success; 1 a simulation stopped by a fatal event (the partial result is saved and
 the event printed on one line); 2 bad input (one line naming the field, the value and what is
