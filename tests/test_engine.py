@@ -114,7 +114,7 @@ def test_the_reduced_run_compiles_no_elastic_or_attitude_code():
 def test_fault_before_record_checks_in_order(n_1, n_2, problem, forces, T, err, expected):
     f = np.full((2, 3), forces)
     code, index, value = fault_before_record(n_1, n_2, problem, 2, 0.25, f, np.zeros((2, 3)), T,
-                                             T, np.full(8, err), 1e-6)
+                                             T, np.full(8, err), 1e-6, True)
     assert (code, index) == expected[:2]
     assert value == expected[2] or (np.isnan(value) and np.isnan(expected[2]))
 

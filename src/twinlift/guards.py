@@ -57,21 +57,22 @@ def non_finite_quantity(u_1, u_2, T_1, T_2, err):
 # order of checks as a chain of ``if`` statements, and a form the lanes kernel can vectorise.
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def fault_before_record(n_1, n_2, problem, problem_index, problem_value, forces, moments, T_1,
-                        T_2, err, min_cable_force):
+                        T_2, err, min_cable_force, with_moments):
     """The fatal event that keeps a sample from being recorded: ``(code, index, value)``.
 
     In order: a desired cable force below ``min_cable_force`` (also NaN), a plant problem
     (singular thrust axis or heading; ``problem`` is its event code), a non-finite applied
-    force, moment, tension or error norm. ``code`` 0: the sample is recorded.
+    force, moment (``with_moments``: the attitude layer's), tension or error norm. ``code`` 0:
+    the sample is recorded.
     """
     ok_1 = n_1 >= min_cable_force
     singular = not (ok_1 and n_2 >= min_cable_force)
     bad = FINITE
     if problem == 0:  # the tensions and norms exist only without a plant problem
         bad = non_finite_quantity(forces[0], forces[1], T_1, T_2, err)
-        if bad == FINITE and not all_finite(moments):
+        if with_moments and bad == FINITE and not all_finite(moments):
             bad = NON_FINITE_CONTROL
     code = 0
     index = 0
@@ -88,7 +89,7 @@ def fault_before_record(n_1, n_2, problem, problem_index, problem_value, forces,
     return code, index, value
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def fault_after_record(err, divergence_limit, min_separation, separation):
     """The fatal event after a recorded sample: divergence (an error norm above the limit),
     then quadrotors closer than ``min_separation`` (0: off). Returns ``(code, index, value)``."""
@@ -106,7 +107,7 @@ def fault_after_record(err, divergence_limit, min_separation, separation):
     return code, index, value
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def is_slack(T, tension_only):
     """A tension-only cable is slack at T = 0; otherwise T < 0 means the taut-cable (reduced)
     or bilateral-spring (elastic) model pushes."""

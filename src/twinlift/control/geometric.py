@@ -262,7 +262,7 @@ def error_norms_into(terms, out):
     out[7] = norm(terms.C2.e_w)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def geometric_control(model, x, xd, qd, err, with_errors):
     """The paper's controller as a control law of the engine (``twinlift.engine.controllers``):
     ``(u_1, u_2, n_1, n_2)`` — the thrust forces (N) and the desired cable-force magnitudes

@@ -27,7 +27,7 @@ import numpy as np
 from numba import njit, prange
 
 from twinlift.disturbances import hold_interval, random_ball_value
-from twinlift.engine.plants import new_workspace
+from twinlift.engine.plants import PART, new_workspace
 from twinlift.engine.record import (
     C_FATAL_CODE,
     C_FATAL_INDEX,
@@ -67,7 +67,7 @@ plant_evaluate = plant_slope = plant_retract = plant_separation = plant_advance 
 recorder = metrics_loop = row_kernel = None
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def disturbance_rows(sig, k, i_ref, n_steps, dt, local):
     """The disturbance rows of sample k and its RK4 stages: ``(array, row of t_k)``.
 
@@ -130,7 +130,7 @@ def _advance(model, opts, sig, X, k, i_ref, dist, r0, ws, sample):
     plant_retract(model, X_next)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def _stop(events, carry, n_events, code, step, index, value):
     """Push the fatal event and keep it in the carry; returns the new event count."""
     carry[C_FATAL_CODE] = code
@@ -141,7 +141,7 @@ def _stop(events, carry, n_events, code, step, index, value):
                       value)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def _transition(events, carry, n_events, slot, k, j, T, tension_only):
     """Slack / taut (tension-only) or negative / positive tension events of cable j."""
     now = is_slack(T, tension_only)
@@ -176,7 +176,7 @@ def _run_loop(model, opts, sig, X, k_start, k_stop, ws, out, carry, events):
         sample = plant_evaluate(model, opts, X, sig.xd[i_ref], sig.qd[i_ref], dist[r0], ws)
         code, index, value = fault_before_record(
             sample.n_1, sample.n_2, sample.problem, sample.index, sample.value, ws.forces,
-            ws.moments, sample.T_1, sample.T_2, ws.err, opts.min_cable_force)
+            ws.moments, sample.T_1, sample.T_2, ws.err, opts.min_cable_force, model.attitude_on)
         if code != 0:
             n_events = _stop(events, carry, n_events, code, k, index, value)
             status = STATUS_STOPPED
@@ -201,7 +201,8 @@ def _run_loop(model, opts, sig, X, k_start, k_stop, ws, out, carry, events):
             n_events = _stop(events, carry, n_events, EV_NON_FINITE, k + 1, 0, np.nan)
             status = STATUS_STOPPED
             break
-        X[:] = ws.X_next
+        for n in range(X.size):
+            X[n] = ws.X_next[n]
     carry[C_N_EVENTS] = n_events
     if k_next > carry[C_N_RECORDED]:
         carry[C_N_RECORDED] = k_next
@@ -264,7 +265,8 @@ def _rows_serial(model0, opts, sig0, X0, p_plant, p_ctrl, gains, cable, sample_s
 
 def advance_for(plant):
     """The compiled :func:`_advance` of ``plant`` (a :data:`twinlift.engine.plants.Plant`)."""
-    return bound_copy(_advance, plant.name, plant_slope=plant.slope, plant_retract=plant.retract)
+    return bound_copy(_advance, plant.name, PART, plant_slope=plant.slope,
+                      plant_retract=plant.retract)
 
 
 def loop_for(plant, record):

@@ -101,6 +101,11 @@ from twinlift.models.reduced import (
     solve_tensions_disturbed,
 )
 
+#: Numba options of the plants' parts: inlined into the loop at the IR level, so a call passes
+#: no arguments (the named tuples of arrays would otherwise be copied at every call, measured at
+#: ~2x the time of the whole step) while each part keeps one definition
+PART = {"cache": True, "nogil": True, "inline": "always"}
+
 #: the control law the plants call (``twinlift.engine.controllers`` binds others in copies)
 controller_law = geometric_control
 
@@ -120,7 +125,7 @@ def new_workspace(n_state, given):
 # =============================================================================================
 
 
-@njit(cache=True, nogil=True)
+@njit(**PART)
 def reduced_evaluate(model, opts, X, xd_row, qd_row, dist_row, ws):
     """Controller, tensions and error norms at a reduced state ``X`` (24,)."""
     u_1, u_2, n_1, n_2 = controller_law(model, X, xd_row, qd_row, ws.err, True)
@@ -131,7 +136,7 @@ def reduced_evaluate(model, opts, X, xd_row, qd_row, dist_row, ws):
     return Sample(n_1, n_2, u_1, u_2, T_1, T_2, 0, 0, 0.0)
 
 
-@njit(cache=True, nogil=True)
+@njit(**PART)
 def reduced_slope(model, opts, X, stage, s, xd, qd, i_stage, dist_row, ws, sample, out):
     """Stage ``s`` slope of the reduced plant: the sample's tensions for s = 0; ``rk4``
     re-evaluates the controller at the stage, ``euler``/``rk4-zoh`` hold ``u_j``."""
@@ -146,7 +151,7 @@ def reduced_slope(model, opts, X, stage, s, xd, qd, i_stage, dist_row, ws, sampl
     reduced_rhs_disturbed(stage, u_1, u_2, model.p_plant, dist_row, out)
 
 
-@njit(cache=True, nogil=True)
+@njit(**PART)
 def reduced_retract(model, X):
     """Unit q's and tangent ω's of a reduced state (in place)."""
     retract_sphere_pair(X, Q_R, W_R)
@@ -154,7 +159,7 @@ def reduced_retract(model, X):
     retract_sphere_pair(X, Q_2, W_2)
 
 
-@njit(cache=True, nogil=True)
+@njit(**PART)
 def reduced_separation(model, X, ws):
     return quadrotor_separation(X, model.p_plant)
 
@@ -171,7 +176,7 @@ def rotation_slot(X, j):
     return X[start:start + 9].reshape((3, 3))
 
 
-@njit(cache=True, nogil=True)
+@njit(**PART)
 def measure(model, X, xm, cables):
     """Measured reduced state ``xm`` (24,) and cable lengths/rates ``cables`` (2, 2) from ``X``.
 
@@ -242,7 +247,7 @@ def plant_rhs(model, X, forces, moments, dist, out):
     return T_1, T_2
 
 
-@njit(cache=True, nogil=True)
+@njit(**PART)
 def _attitude_command(model, X, j, u, ws):
     """Thrust f_j R_j e3 and moment M_j of quadrotor j (§5) into ``ws.forces``/``ws.moments``,
     from ``u`` and the desired attitude and rates already in ``ws``."""
@@ -256,7 +261,7 @@ def _attitude_command(model, X, j, u, ws):
     store(ws.moments[j - 1], 0, M)
 
 
-@njit(cache=True, nogil=True)
+@njit(**PART)
 def _update_rates(model, opts, ws):
     """Desired rates Ω_jd, Ω̇_jd of this sample (backward differences of the last three desired
     attitudes, or zero), then the history moves on by one sample."""
@@ -277,7 +282,7 @@ def _update_rates(model, opts, ws):
     ws.n_history[0] = min(n_history + 1, 2)
 
 
-@njit(cache=True, nogil=True)
+@njit(**PART)
 def full_commands(model, opts, X, xd_row, qd_row, ws, at_sample):
     """Measure, run the controller once and (attitude layer) the attitude controller.
 
@@ -318,7 +323,7 @@ def full_commands(model, opts, X, xd_row, qd_row, ws, at_sample):
     return u_1, u_2, n_1, n_2, problem, index, value
 
 
-@njit(cache=True, nogil=True)
+@njit(**PART)
 def full_evaluate(model, opts, X, xd_row, qd_row, dist_row, ws):
     """Controller (once), attitude layer, tensions and error norms at a full state ``X`` (48,);
     the plant's slope at ``X`` goes into ``ws.slopes[0]`` (its tensions are the sample's)."""
@@ -331,7 +336,7 @@ def full_evaluate(model, opts, X, xd_row, qd_row, dist_row, ws):
     return Sample(n_1, n_2, u_1, u_2, T_1, T_2, problem, index, value)
 
 
-@njit(cache=True, nogil=True)
+@njit(**PART)
 def full_slope(model, opts, X, stage, s, xd, qd, i_stage, dist_row, ws, sample, out):
     """Stage ``s`` slope of the full plant. s = 0 was computed by :func:`full_evaluate`.
 
@@ -354,7 +359,7 @@ def full_slope(model, opts, X, stage, s, xd, qd, i_stage, dist_row, ws, sample, 
     plant_rhs(model, stage, ws.forces, ws.moments, dist_row, out)
 
 
-@njit(cache=True, nogil=True)
+@njit(**PART)
 def full_retract(model, X):
     """Unit vectors unit, angular velocities tangent, rotations orthonormal (in place)."""
     if model.plant == MODEL_ELASTIC:
@@ -373,7 +378,7 @@ def full_retract(model, X):
             store(X, base + 6, cross(r0, r1))
 
 
-@njit(cache=True, nogil=True)
+@njit(**PART)
 def full_separation(model, X, ws):
     """|x_Q2 − x_Q1| (m): from the plant state (elastic) or the measured state (reduced)."""
     if model.plant == MODEL_ELASTIC:

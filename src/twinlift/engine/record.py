@@ -40,7 +40,7 @@ def new_carry() -> np.ndarray:
     return carry
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def measured_state(model, X, ws):
     """The reduced state the controller saw at the sample: ``X`` itself on the reduced plant
     without the attitude layer, else the measured ``ws.xm``."""
@@ -49,7 +49,7 @@ def measured_state(model, X, ws):
     return ws.xm
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def record_series(out, k, model, X, sample, ws):
     """Sample k into the series ``out`` = (states (n, 24), plant_states (n, 24), inputs (n, 2, 3),
     applied (n, 2, 3), tensions (n, 2), errors (n, 8), cables (n, 2, 2), attitudes
@@ -57,12 +57,16 @@ def record_series(out, k, model, X, sample, ws):
     are written for the elastic plant only, the last four for the attitude layer only."""
     (states, plant_states, inputs, applied, tensions, errors, cables, attitudes, body_rates,
      attitude_errors) = out
-    states[k] = measured_state(model, X, ws)
-    store(inputs[k, 0], 0, sample.u_1)
-    store(inputs[k, 1], 0, sample.u_2)
+    state = measured_state(model, X, ws)
+    for n in range(STATE_SIZE):  # element loops: a slice assignment checks for overlap
+        states[k, n] = state[n]
+    for c in range(3):
+        inputs[k, 0, c] = sample.u_1[c]
+        inputs[k, 1, c] = sample.u_2[c]
     tensions[k, 0] = sample.T_1
     tensions[k, 1] = sample.T_2
-    errors[k] = ws.err
+    for i in range(ERROR_SIZE):
+        errors[k, i] = ws.err[i]
     if model.plant == MODEL_ELASTIC:
         for n in range(STATE_SIZE):
             plant_states[k, n] = X[n]
@@ -109,7 +113,7 @@ def new_accumulator():
     return acc
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def record_metrics(out, k, model, X, sample, ws):
     """Sample k into the running metrics ``out`` = (acc (ACC_SIZE,), settle_fraction,
     tolerance, trace_every (0: no traces), trace_state (m, 24), trace_errors (m, 8),
