@@ -19,7 +19,7 @@ from matplotlib.layout_engine import ConstrainedLayoutEngine  # noqa: E402
 from matplotlib.ticker import LogLocator, NullLocator  # noqa: E402
 
 import twinlift as tl  # noqa: E402
-import twinlift.cli as cli  # noqa: E402
+import twinlift.cli.run as cli_run  # noqa: E402
 from test_plots import make_result  # noqa: E402
 from twinlift.cli import main  # noqa: E402
 from twinlift.viz import plots, style  # noqa: E402
@@ -249,8 +249,8 @@ def test_reproduce_hands_the_formats_to_the_writers(tmp_path, capsys, monkeypatc
                                                     formats, said):
     """The files themselves: tests/test_io_cli.py (PNG only) and the ``run`` test above (PDF)."""
     jobs_seen = []
-    monkeypatch.setattr(cli, "_write_runs", lambda jobs: jobs_seen.extend(jobs) or [
-        cli._write_run(result, out, ()) for result, out, _ in jobs])
+    monkeypatch.setattr(cli_run, "_write_runs", lambda jobs: jobs_seen.extend(jobs) or [
+        cli_run._write_run(result, out, ()) for result, out, _ in jobs])
     assert main(["reproduce", "--out", str(tmp_path / "r"), *argv]) == 0
     assert [job[2] for job in jobs_seen] == [formats, formats]
     assert capsys.readouterr().out.splitlines()[-1] == f"{said} {tmp_path / 'r'}/<preset>/"
@@ -269,7 +269,7 @@ def test_help_says_what_pdf_does(capsys):
 
 def test_fork_is_safe_in_a_fresh_process_with_openblas_threads():
     """NumPy's and SciPy's OpenBLAS threads alone do not stop the fork (they are fork-safe)."""
-    code = ("import numpy, scipy.linalg, numba, os, twinlift.cli as c; "
+    code = ("import numpy, scipy.linalg, numba, os, twinlift.cli.run as c; "
             "print(len(os.listdir('/proc/self/task')) > 1, c._fork_is_safe())")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True).stdout.split()
@@ -281,7 +281,7 @@ def test_fork_is_not_safe_with_another_python_thread():
     worker = threading.Thread(target=release.wait)
     worker.start()
     try:
-        assert not cli._fork_is_safe()
+        assert not cli_run._fork_is_safe()
     finally:
         release.set()
         worker.join()
@@ -291,4 +291,4 @@ def test_fork_is_not_safe_after_a_numba_parallel_kernel(monkeypatch):
     numba = pytest.importorskip("numba")
     monkeypatch.setattr(numba, "threading_layer", lambda: "workqueue")
     monkeypatch.setattr(threading, "active_count", lambda: 1)
-    assert not cli._fork_is_safe()
+    assert not cli_run._fork_is_safe()

@@ -141,14 +141,14 @@ def test_full_model_archive_round_trip(tmp_path):
 def test_reproduce_writes_both_presets_in_parallel_as_serially(tmp_path, capsys, monkeypatch):
     """`twinlift reproduce` writes the two presets' files in worker processes; every file and
     every archived array is what a serial write of the same runs gives."""
-    import twinlift.cli as cli
+    import twinlift.cli.run as cli_run
 
     assert main(["reproduce", "--out", str(tmp_path / "parallel"), "--quiet"]) == 0
     table = capsys.readouterr().out
     assert "final errors at t = T" in table and "paper-physical" in table
     serial_jobs = []  # the same runs written in this process (archives only: figures are slow)
-    monkeypatch.setattr(cli, "_write_runs", lambda jobs: serial_jobs.append(jobs) or [
-        cli._write_run(result, out, ()) for result, out, _ in jobs])
+    monkeypatch.setattr(cli_run, "_write_runs", lambda jobs: serial_jobs.append(jobs) or [
+        cli_run._write_run(result, out, ()) for result, out, _ in jobs])
     assert main(["reproduce", "--out", str(tmp_path / "serial"), "--quiet"]) == 0
     assert capsys.readouterr().out == table and len(serial_jobs) == 1
     for preset in ("paper", "paper-physical"):

@@ -26,16 +26,15 @@ from conftest import random_params, random_state
 from twinlift.analysis.perturbation import (
     QUANTITIES,
     a_max_bound,
-    add_perturbation_parser,
     boundary_layer_roots,
     build_perturbation_figure,
-    cmd_perturbation,
     deviations,
     fast_rate_bound,
     fit_slope,
     run_perturbation_study,
     stable_step,
 )
+from twinlift.cli.perturbation import add_perturbation_parser, cmd_perturbation
 from twinlift.layout import Q_1, Q_2, Q_R, STATE_SIZE, X_R
 from twinlift.models.reduced import tension_system
 
@@ -213,7 +212,7 @@ def test_perturbation_wired_into_twinlift_cli(tmp_path):
     """``twinlift perturbation`` through :func:`twinlift.cli.main`."""
     from twinlift import cli
 
-    assert "perturbation" in {ext[2] for ext in cli.EXTENSIONS}
+    assert "perturbation" in {command.name for command in cli.COMMAND_TABLE}
     out = tmp_path / "p"
     assert cli.main(["perturbation", "--eps", "0.1,0.05", "--duration", "0.3", "--out", str(out),
                      "--quiet", "--no-dt-check"]) == 0

@@ -24,10 +24,10 @@ import pytest
 from PIL import Image
 
 import twinlift as tl
+from twinlift.cli.view import add_export_parser, add_view_parser, cmd_export, cmd_view
 from twinlift.export import export_csv
 from twinlift.reference import CsvAttitude, CsvPosition
 from twinlift.viz import animate, html
-from twinlift.viz.cli_view import add_export_parser, add_view_parser, cmd_export, cmd_view
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 needs_chromium = pytest.mark.skipif(

@@ -21,6 +21,7 @@ import pytest
 import twinlift as tl
 from twinlift import batch, sweep
 from twinlift.cli import main
+from twinlift.cli.common import EXIT_INTERRUPTED
 from twinlift.layout import ERROR_NAMES
 
 
@@ -239,7 +240,7 @@ def test_a_worker_killed_mid_run_still_gives_every_sample_once(cluster, tmp_path
 
 
 def _cli(argv):
-    return sweep.main(["sweep", *map(str, argv)])
+    return main(["sweep", *map(str, argv)])
 
 
 def test_cli_exit_codes(tmp_path, capsys, monkeypatch):
@@ -269,10 +270,10 @@ def test_cli_exit_codes(tmp_path, capsys, monkeypatch):
     assert "cannot reach the Dask scheduler" in capsys.readouterr().err
 
 
-#: ``python -m twinlift.sweep`` in a child that handles SIGINT like a terminal's Ctrl-C (even
-#: when started with SIGINT ignored), prints a line on stdout when chunk 2 starts (chunks 0 and
-#: 1 are on disk then: in-process chunks run in order) and blocks there until a signal arrives,
-#: so that the test never races the sweep, however loaded the machine is
+#: ``twinlift sweep`` (:func:`twinlift.cli.main`) in a child that handles SIGINT like a
+#: terminal's Ctrl-C (even when started with SIGINT ignored), prints a line on stdout when chunk
+#: 2 starts (chunks 0 and 1 are on disk then: in-process chunks run in order) and blocks there
+#: until a signal arrives, so that the test never races the sweep, however loaded the machine is
 SWEEP_CHILD = """
 import signal, sys
 signal.signal(signal.SIGINT, signal.default_int_handler)
@@ -287,7 +288,8 @@ def run_chunk(problem, samples, *args, **kwargs):
     return real(problem, samples, *args, **kwargs)
 
 sweep.run_chunk = run_chunk
-sys.exit(sweep.main(sys.argv[1:]))
+from twinlift.cli import main
+sys.exit(main(sys.argv[1:]))
 """
 
 
@@ -323,7 +325,7 @@ def test_sigint_during_a_sweep_keeps_the_finished_chunks(tmp_path):
             proc.kill()
             proc.wait()
     err = (tmp_path / "stderr.txt").read_text()
-    assert proc.returncode == sweep.EXIT_INTERRUPTED, err
+    assert proc.returncode == EXIT_INTERRUPTED, err
     assert "continue with --resume" in err
     table, attrs = sweep.load_sweep(out)
     assert attrs["status"] == "partial"

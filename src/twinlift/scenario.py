@@ -78,11 +78,28 @@ class InitialState(Frozen):
         return x
 
 
+class LqrOptions(Frozen):
+    """Bryson weights of the ``lqr`` baseline (``docs/compare.md``): ``Q = diag(1/z_max²)``,
+    ``R = I/u_max²``, each scale the deviation one would accept."""
+
+    position: PositiveReal = Field(0.1, description="m; rod-centre position error scale")
+    velocity: PositiveReal = Field(0.3, description="m/s; rod-centre velocity error scale")
+    rod_angle: PositiveReal = Field(0.1, description="rad; rod direction error scale")
+    rod_rate: PositiveReal = Field(0.3, description="rad/s; rod angular velocity error scale")
+    cable_angle: PositiveReal = Field(0.2, description="rad; cable angle from vertical scale")
+    cable_rate: PositiveReal = Field(1.0, description="rad/s; cable angular velocity scale")
+    thrust: PositiveReal = Field(2.0, description="N; thrust deviation from hover scale")
+
+
 class ControllerOptions(Frozen):
-    """The control law and its options (the geometric controller: ``docs/equations.md`` §4)."""
+    """The control law and its options (the geometric controller: ``docs/equations.md`` §4;
+    the baselines ``decoupled`` and ``lqr``: ``docs/compare.md``)."""
 
     kind: Literal[CONTROLLER_KINDS] = Field(  # type: ignore[valid-type]
-        "geometric", description="control law: geometric (the paper's)")
+        "geometric", description="control law: geometric (the paper's), decoupled (per-quadrotor "
+                                 "position PD, load-unaware) or lqr (LQR about hover)")
+    lqr: LqrOptions | None = Field(None, description="kind = lqr: the Bryson weights "
+                                                     "(default: LqrOptions())")
     feedforward: Literal["exact", "no-cable-acceleration", "none"] = Field(
         "exact", description="exact ω̃_j and ω̃_j'; drop ω̃_j'; or drop both")
     min_cable_force: PositiveReal = Field(
@@ -93,6 +110,11 @@ class ControllerOptions(Frozen):
     @property
     def feedforward_code(self) -> int:
         return FEEDFORWARD_MODES[self.feedforward]
+
+    @property
+    def lqr_options(self) -> LqrOptions:
+        """``[controller.lqr]``, or its defaults when the table is absent."""
+        return self.lqr or LqrOptions()
 
 
 #: the most steps one run may take (a run keeps ~1 kB per step: states, inputs, sampled reference)

@@ -31,19 +31,16 @@ Ctrl-C keeps every finished chunk and writes a partial ``sweep.h5``/``sweep.json
 
 from __future__ import annotations
 
-import argparse
 import hashlib
 import json
 import math
 import os
-import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from twinlift.argtypes import nonnegative_int, positive_int
 from twinlift.batch import (
     IMETRIC_SIZE,
     METRIC_SIZE,
@@ -55,11 +52,6 @@ from twinlift.batch import (
 )
 from twinlift.errors import ScenarioError
 from twinlift.layout import ERROR_NAMES
-
-EXIT_OK = 0
-EXIT_FAILED = 1
-EXIT_BAD_INPUT = 2
-EXIT_INTERRUPTED = 130
 
 MANIFEST_VERSION = 1
 QUANTILES = (0.05, 0.25, 0.5, 0.75, 0.95, 0.99)
@@ -648,125 +640,3 @@ def sweep_figures(table, problem, scenario, out: Path) -> list[Path]:
     paths.append(out / "settling_times.png")
     fig.savefig(paths[-1], dpi=120, bbox_inches="tight")
     return paths
-
-
-# ------------------------------------------------------------------------------------------------
-# command line
-# ------------------------------------------------------------------------------------------------
-
-
-def add_sweep_parser(subparsers) -> argparse.ArgumentParser:
-    """Add ``twinlift sweep`` to the CLI's subparsers; returns the new parser."""
-    p = subparsers.add_parser(
-        "sweep", help="randomized scenarios of a scenario's [sweep] table, in-process or on Dask",
-        description="Draw --samples samples of the scenario's [sweep] table (see docs/sweeps.md), "
-                    "simulate each (reduced model), and write sweep.h5, sweep.json, worst-case "
-                    "scenarios and figures to --out. Exit 0 when the sweep ran (whatever the "
-                    "samples did), 1 when it could not complete, 2 on bad input, 130 on Ctrl-C "
-                    "(finished chunks are kept: --resume continues).")
-    p.add_argument("scenario", type=Path, help="scenario TOML file (with a [sweep] table)")
-    p.add_argument("--samples", type=positive_int, help="number of samples (default: the "
-                   "[sweep] table's samples)")
-    p.add_argument("--seed", type=nonnegative_int,
-                   help="seed of the design (default: the table's seed)")
-    p.add_argument("--workers", type=positive_int,
-                   help="start a local Dask cluster of K worker processes (loopback)")
-    p.add_argument("--scheduler", metavar="ADDRESS",
-                   help="use an existing Dask cluster, e.g. tcp://10.0.0.5:8786")
-    p.add_argument("--chunk-size", type=positive_int, dest="chunk_size",
-                   help="samples per chunk (default: the table's chunk_size, 256)")
-    p.add_argument("--out", type=Path, default=None,
-                   help="output folder (default out/sweep-<name>)")
-    p.add_argument("--resume", action="store_true",
-                   help="continue the sweep in --out, skipping finished chunks")
-    p.add_argument("--replicates", action="store_true",
-                   help="allow a scenario whose samples are all the same (no [sweep] table, or "
-                        "one that varies nothing): N identical copies")
-    p.add_argument("--worst", type=int, default=5, help="worst cases to keep as scenarios")
-    p.add_argument("--no-figures", action="store_true", help="skip the figures")
-    p.add_argument("--quiet", action="store_true", help="no progress bar, short summary")
-    return p
-
-
-def _print_summary(summary: dict, out: Path, quiet: bool) -> None:
-    n = summary.get("n", 0)
-    if n == 0:
-        print(f"no samples finished; output in {out}/")
-        return
-    line = (f"{summary['n']} of {summary['samples']} samples: "
-            f"{100 * summary['fraction_converged']:.1f}% converged, "
-            f"{summary['n_stopped']} stopped")
-    if summary.get("fatal_events"):
-        line += " (" + ", ".join(f"{k}: {v}" for k, v in summary["fatal_events"].items()) + ")"
-    print(line)
-    if quiet:
-        return
-    q = summary["final_error_quantiles"]
-    print("final error norms        median        q95        max")
-    for e in ERROR_NAMES:
-        if q[e] is not None:
-            print(f"  |{e}|".ljust(22) + f"{q[e]['q50']:>10.3e} {q[e]['q95']:>10.3e} "
-                  f"{q[e]['max']:>10.3e}")
-    s = summary.get("settling_time_quantiles")
-    if s:
-        print(f"settling time (s): median {s['q50']:.3g}, q95 {s['q95']:.3g}; "
-              f"{summary['n_never_settled']} never settle")
-    for w in summary.get("worst", [])[:3]:
-        print(f"worst: sample {w['sample']} ({w['status']}, |z(T)| = "
-              f"{w['final_error_magnitude'] if w['final_error_magnitude'] is not None else 'n/a'})"
-              f" -> {w['rerun']}" + ("" if w["reproducible_with_run"] else "  [see notes]"))
-    if summary.get("scenario_steps_per_s"):
-        print(f"{summary['elapsed_s']:.1f} s, {summary['scenario_steps_per_s']:.3g} "
-              f"scenario-steps/s")
-    print(f"sweep.h5, sweep.json, worst/ and figures in {out}/")
-
-
-def cmd_sweep(args) -> int:
-    """``twinlift sweep``: exit 0 ran, 1 could not complete, 2 bad input, 130 interrupted."""
-    import warnings
-
-    from twinlift.errors import InitialStateProjectedWarning
-    from twinlift.scenario import load_scenario
-
-    try:
-        scenario = load_scenario(args.scenario)
-        out = args.out or Path("out") / f"sweep-{scenario.name}"
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always", InitialStateProjectedWarning)
-            outcome = run_sweep(scenario, samples=args.samples, seed=args.seed, out=out,
-                                workers=args.workers, scheduler=args.scheduler,
-                                chunk_size=args.chunk_size, resume=args.resume,
-                                replicates=getattr(args, "replicates", False),
-                                progress=not args.quiet, worst=args.worst,
-                                figures=not args.no_figures)
-        if not args.quiet:
-            for note in {str(w.message) for w in caught
-                         if issubclass(w.category, InitialStateProjectedWarning)}:
-                print(f"note: {note}")
-    except ScenarioError as exc:
-        print(f"twinlift: error: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    except SweepFailed as exc:
-        print(f"twinlift: sweep failed: {exc} (finished chunks are kept: rerun with --resume)",
-              file=sys.stderr)
-        return EXIT_FAILED
-    _print_summary(outcome.summary, outcome.out, args.quiet)
-    if outcome.status == "interrupted":
-        print(f"twinlift: interrupted after {outcome.summary['samples_done']} of "
-              f"{outcome.summary['samples']} samples (saved in {outcome.out}; continue with "
-              f"--resume)", file=sys.stderr)
-        return EXIT_INTERRUPTED
-    return EXIT_OK
-
-
-def main(argv=None) -> int:
-    """Stand-alone entry point (``python -m twinlift.sweep``) until the CLI wires it in."""
-    parser = argparse.ArgumentParser(prog="twinlift")
-    sub = parser.add_subparsers(dest="command", required=True)
-    add_sweep_parser(sub)
-    args = parser.parse_args(argv)
-    return cmd_sweep(args)
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -23,10 +23,8 @@ The report is a frozen :class:`CertificateReport`; ``.as_dict()`` is its JSON.
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
-import sys
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
@@ -58,12 +56,7 @@ from twinlift.engine.compile import project_initial_state
 from twinlift.errors import InitialStateProjectedWarning, ScenarioError
 from twinlift.layout import FF_EXACT, Q_1, Q_2, Q_R, STATE_FIELDS, V_R, W_1, W_2, W_R, X_R
 from twinlift.reference import sample_reference
-from twinlift.scenario import Scenario, load_scenario
-
-EXIT_OK = 0
-EXIT_FAILED_RUN = 1
-EXIT_BAD_INPUT = 2
-
+from twinlift.scenario import Scenario
 
 # ==============================================================================================
 # helpers
@@ -739,116 +732,5 @@ def write_disturbance_study(study: dict[str, Any], out: str | Path) -> dict[str,
     return paths
 
 
-# ==============================================================================================
-# command line
-# ==============================================================================================
-
-
-def add_certify_parser(subparsers) -> argparse.ArgumentParser:
-    """Add ``twinlift certify SCENARIO.toml | --preset NAME [--search] [--json FILE]
-    [--domain psi_r,psi_q,e_x,e_v,e_w]`` to an argparse ``subparsers`` object."""
-    p = subparsers.add_parser(
-        "certify", help="Theorem 4.1 certificate for a scenario's gains (and a gain search)",
-        description="Simulate the scenario, measure the domain its trajectory visits and "
-                    "evaluate the Lyapunov certificate of Theorem 4.1 (docs/equations.md §7) "
-                    "there, "
-                    "on the largest certifiable scaling of it, and on a given domain.")
-    p.add_argument("scenario", nargs="?", type=Path, help="scenario TOML file")
-    p.add_argument("--preset", help="use a preset instead of a file")
-    p.add_argument("--search", action="store_true",
-                   help="search gains and constants that certify the largest domain")
-    p.add_argument("--json", type=Path, default=None, help="write the full report as JSON")
-    p.add_argument("--domain", default=None, metavar="psi_r,psi_q,e_x,e_v,e_w",
-                   help="a domain to certify: Psi bounds for the rod and the cables (in [0,1)), "
-                        "|e_x| (m), |e_v| (m/s), |e_w| (rad/s)")
-    return p
-
-
-def add_disturb_parser(subparsers) -> argparse.ArgumentParser:
-    """Add ``twinlift disturb SCENARIO.toml | --preset NAME --levels LIST [--out DIR]
-    [--channels cables|rod_force|rod_torque|all] [--tail F]``."""
-    p = subparsers.add_parser(
-        "disturb", help="ultimate error under bounded disturbances vs the Theorem 6.1 bound",
-        description="Simulate the scenario with |disturbance| <= each level (N) on the chosen "
-                    "channels and compare the ultimate error with the bound of Theorem 6.1.")
-    p.add_argument("scenario", nargs="?", type=Path, help="scenario TOML file")
-    p.add_argument("--preset", help="use a preset instead of a file")
-    p.add_argument("--levels", required=True, help="comma-separated disturbance bounds, N")
-    p.add_argument("--channels", default="cables", choices=sorted(STUDY_CHANNELS))
-    p.add_argument("--tail", type=float, default=0.25,
-                   help="fraction of the run over which the ultimate error is measured")
-    p.add_argument("--out", type=Path, default=Path("out/disturb"), help="output folder")
-    from twinlift.cli import add_force_option
-
-    add_force_option(p)
-    return p
-
-
-def cmd_disturb(args) -> int:
-    """Run ``twinlift disturb``: 0 when the study was written, 2 on bad input, 1 if a run
-    stopped."""
-    try:
-        if (args.scenario is None) == (args.preset is None):
-            raise ScenarioError("give either a scenario file or --preset NAME (exactly one)",
-                                field="scenario")
-        scenario = (load_scenario(args.scenario) if args.scenario is not None
-                    else Scenario.preset(args.preset))
-        from twinlift.cli import refuse_overwrite
-
-        refuse_overwrite("disturb", args.out, "disturbance_study.json",
-                         getattr(args, "force", False))
-        try:
-            levels = [float(v) for v in str(args.levels).split(",")]
-        except ValueError:
-            raise ScenarioError(f"levels = {args.levels!r}: expected comma-separated numbers (N)",
-                                field="levels") from None
-        study = disturbance_study(scenario, levels, args.channels, tail=args.tail)
-    except ScenarioError as exc:
-        print(f"twinlift: error: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    paths = write_disturbance_study(study, args.out)
-    print(f"disturb: {study['scenario']!r}, channels {', '.join(study['channels'])}")
-    print("  level (N)   ultimate |z|   bound      bound/measured")
-    for r in study["levels"]:
-        bound = r.get("bound_z")
-        cons = r.get("conservativeness")
-        print(f"  {r['level']:<10.4g}  {r.get('ultimate_z') or float('nan'):<13.4g}  "
-              f"{bound if bound is not None else float('nan'):<9.4g}  "
-              f"{cons if cons is not None else float('nan'):.3g}")
-    if study["slope"] is not None:
-        print(f"  log-log slope of the ultimate error: {study['slope']:.3f}")
-    print(f"  {paths['json']} and the figure in {args.out}/")
-    if any(r["status"] != "completed" for r in study["levels"]):
-        print("twinlift: a disturbed simulation stopped", file=sys.stderr)
-        return EXIT_FAILED_RUN
-    return EXIT_OK
-
-
-def cmd_certify(args) -> int:
-    """Run ``twinlift certify``: 0 when the report was produced (certified or not), 2 on bad
-    input (one line), 1 when the scenario's simulation stopped (the report is still written)."""
-    try:
-        if (args.scenario is None) == (args.preset is None):
-            raise ScenarioError("give either a scenario file or --preset NAME (exactly one)",
-                                field="scenario")
-        scenario = (load_scenario(args.scenario) if args.scenario is not None
-                    else Scenario.preset(args.preset))
-        domain = Domain.parse(args.domain) if args.domain is not None else None
-        report = certify(scenario, domain=domain, search=bool(args.search))
-    except ScenarioError as exc:
-        print(f"twinlift: error: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    print(report.summary_text())
-    if args.json is not None:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(report.as_dict(), indent=2) + "\n")
-        print(f"report written to {args.json}")
-    if report.status != "completed":
-        print(f"twinlift: simulation stopped: {report.failure}", file=sys.stderr)
-        return EXIT_FAILED_RUN
-    return EXIT_OK
-
-
-__all__ = ["STUDY_CHANNELS", "CertificateReport", "SearchReport", "add_certify_parser",
-           "add_disturb_parser", "certify", "cmd_certify", "cmd_disturb", "disturbance_study",
+__all__ = ["STUDY_CHANNELS", "CertificateReport", "SearchReport", "certify", "disturbance_study",
            "initial_lyapunov", "shrink_initial_errors", "write_disturbance_study"]

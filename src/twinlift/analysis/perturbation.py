@@ -35,16 +35,14 @@ convergence check in dt: RK4's error at the step used is about 1/15 of that diff
 
 Entry points: :func:`run_perturbation_study` (returns a JSON-ready dict),
 :func:`perturbation_figure` (log–log figure with the fitted slopes, PNG and PDF),
-:func:`write_perturbation` (both files), and the command line
-:func:`add_perturbation_parser` / :func:`cmd_perturbation` (``twinlift perturbation``).
+:func:`write_perturbation` (both files); the command line ``twinlift perturbation`` is
+:mod:`twinlift.cli.perturbation`.
 """
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
-import sys
 import time
 import warnings
 from collections.abc import Callable, Sequence
@@ -508,113 +506,13 @@ def write_perturbation(study: dict[str, Any], out_dir: str | Path) -> dict[str, 
     return {"json": path, "png": png, "pdf": pdf}
 
 
-# ==============================================================================================
-# command line
-# ==============================================================================================
-
-
-def _eps_list(text: str) -> list[float]:
-    try:
-        values = [float(v) for v in text.replace(" ", "").split(",") if v]
-    except ValueError:
-        raise argparse.ArgumentTypeError(
-            f"{text!r}: give comma-separated numbers, e.g. 0.1,0.05,0.025") from None
-    if not values or not all(math.isfinite(v) and v > 0 for v in values):
-        raise argparse.ArgumentTypeError(f"{text!r}: every eps must be a finite number > 0")
-    return values
-
-
-def _number(minimum_exclusive: bool):
-    def parse(text: str) -> float:
-        try:
-            value = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-        bad = value <= 0 if minimum_exclusive else value < 0
-        if bad or not math.isfinite(value):
-            raise argparse.ArgumentTypeError(
-                f"{text!r}: must be a finite number {'>' if minimum_exclusive else '>='} 0")
-        return value
-
-    return parse
-
-
-def add_perturbation_parser(subparsers) -> argparse.ArgumentParser:
-    """Add ``twinlift perturbation [--eps LIST] [--kbar K] [--cbar C]
-    [--start static|unstretched] [--duration T] [--out DIR] [--quiet]`` to ``subparsers``."""
-    p = subparsers.add_parser(
-        "perturbation", help="elastic -> reduced study: deviations vs eps, fitted slopes",
-        description="Run the elastic closed loop (k = kbar/eps^2, c = cbar/eps, attitude layer "
-                    "off) for each eps and the reduced closed loop with the same controller, "
-                    "reference and initial data; write perturbation.json (max deviations of rod "
-                    "position, rod attitude, cable directions, rod velocity; fitted slopes) and "
-                    "perturbation.png/.pdf (log-log).")
-    p.add_argument("--eps", type=_eps_list, default=list(DEFAULT_EPS), metavar="LIST",
-                   help="comma-separated eps values (default "
-                        + ",".join(f"{e:g}" for e in DEFAULT_EPS) + ")")
-    p.add_argument("--kbar", type=_number(True), default=DEFAULT_KBAR,
-                   help=f"k = kbar/eps^2 (default {DEFAULT_KBAR:g})")
-    p.add_argument("--cbar", type=_number(False), default=None,
-                   help="c = cbar/eps (default 2 sqrt(kbar m_Q), critical damping of one cable)")
-    p.add_argument("--start", choices=("static", "unstretched"), default="static",
-                   help="initial cable length: static stretch L_c + T/k, or L_c")
-    p.add_argument("--duration", type=_number(True), default=DEFAULT_DURATION,
-                   help=f"horizon, s (default {DEFAULT_DURATION:g})")
-    p.add_argument("--out", type=Path, default=Path("out/perturbation"), help="output folder")
-    from twinlift.cli import add_force_option
-
-    add_force_option(p)
-    p.add_argument("--no-dt-check", action="store_true",
-                   help="skip the re-runs at twice the step (the convergence check in dt)")
-    p.add_argument("--quiet", action="store_true", help="print only the table")
-    return p
-
-
-def cmd_perturbation(args) -> int:
-    """Run ``twinlift perturbation``: 0 when every run completed, 1 when one stopped (the files
-    are still written), 2 on bad input (one line)."""
-    quiet = bool(getattr(args, "quiet", False))
-
-    def say(message: str) -> None:
-        if not quiet:
-            print(message, flush=True)
-
-    try:
-        from twinlift.cli import refuse_overwrite
-
-        refuse_overwrite("perturbation", args.out, "perturbation.json",
-                         getattr(args, "force", False))
-        study = run_perturbation_study(
-            eps_list=args.eps, kbar=args.kbar, cbar=args.cbar, start=args.start,
-            duration=args.duration, check_dt=not getattr(args, "no_dt_check", False),
-            progress=say)
-    except ScenarioError as exc:
-        print(f"twinlift: error: {exc}", file=sys.stderr)
-        return 2
-    paths = write_perturbation(study, args.out)
-    print(summary_table(study))
-    if not quiet:
-        print(f"perturbation.json and perturbation.png/.pdf in {args.out}/")
-    if not study["all_completed"]:
-        failed = [f"eps = {r['eps']:g}: {r['failure']}" for r in study["runs"]
-                  if r["status"] != "completed"]
-        if study["reduced"]["status"] != "completed":
-            failed.insert(0, f"reduced: {study['reduced']['failure']}")
-        print("twinlift: a run stopped: " + "; ".join(failed) + f" (results in {paths['json']})",
-              file=sys.stderr)
-        return 1
-    return 0
-
-
 __all__ = [
     "DEFAULT_EPS",
     "QUANTITIES",
     "a_max_bound",
-    "add_perturbation_parser",
     "boundary_layer_modes",
     "boundary_layer_roots",
     "build_perturbation_figure",
-    "cmd_perturbation",
     "deviations",
     "fast_rate_bound",
     "fit_slope",

@@ -21,15 +21,20 @@ from collections.abc import Callable
 
 import numpy as np
 
+from twinlift.control.decoupled import decoupled_control
 from twinlift.control.geometric import geometric_control
+from twinlift.control.lqr import lqr_control, lqr_data
 from twinlift.engine import plants
 from twinlift.engine.specialise import bound_copy
 from twinlift.engine.structs import Plant
 from twinlift.layout import CONTROLLER_KINDS, MODEL_REDUCED
+from twinlift.models.reduced import reduced_rhs
 
 #: kind -> (compiled law, data builder ``scenario -> 1-D array`` or None for no data)
 CONTROLLERS: dict[str, tuple[Callable, Callable | None]] = {
     "geometric": (geometric_control, None),
+    "decoupled": (decoupled_control, None),
+    "lqr": (lqr_control, lambda scenario: lqr_data(scenario, reduced_rhs)),
 }
 assert set(CONTROLLERS) == set(CONTROLLER_KINDS), "layout.CONTROLLER_KINDS and CONTROLLERS"
 
@@ -56,14 +61,16 @@ def plant_for(model, kind: str = "geometric", *, full: bool = False) -> Plant:
         return plants.REDUCED if reduced else plants.FULL
     law, _ = CONTROLLERS[kind]
     if reduced:
+        part = plants.PART
         return Plant(f"reduced_{kind}",
-                     bound_copy(plants.reduced_evaluate.py_func, kind, controller_law=law),
-                     bound_copy(plants.reduced_slope.py_func, kind, controller_law=law),
+                     bound_copy(plants.reduced_evaluate.py_func, kind, part, controller_law=law),
+                     bound_copy(plants.reduced_slope.py_func, kind, part, controller_law=law),
                      plants.reduced_retract, plants.reduced_separation)
-    commands = bound_copy(plants.full_commands.py_func, kind, controller_law=law)
+    commands = bound_copy(plants.full_commands.py_func, kind, plants.PART, controller_law=law)
+    part = plants.PART
     return Plant(f"full_{kind}",
-                 bound_copy(plants.full_evaluate.py_func, kind, full_commands=commands),
-                 bound_copy(plants.full_slope.py_func, kind, full_commands=commands),
+                 bound_copy(plants.full_evaluate.py_func, kind, part, full_commands=commands),
+                 bound_copy(plants.full_slope.py_func, kind, part, full_commands=commands),
                  plants.full_retract, plants.full_separation)
 
 

@@ -1,4 +1,4 @@
-"""The ``twinlift view`` and ``twinlift export`` subcommands (wired into :mod:`twinlift.cli`).
+"""``twinlift view`` and ``twinlift export``: animations, the HTML replay and CSV files of a run.
 
 ``twinlift view RUN.h5 [--gif FILE] [--mp4 FILE] [--html FILE] [--speed X] [--fps N]``
     Animation (GIF always; MP4 where ffmpeg is installed) and the self-contained HTML 3-D
@@ -16,10 +16,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from twinlift.argtypes import positive_float, positive_int
-
-EXIT_OK = 0
-EXIT_BAD_INPUT = 2
+from twinlift.cli.argtypes import positive_float, positive_int
+from twinlift.cli.common import EXIT_BAD_INPUT, EXIT_OK
 
 
 def add_view_parser(subparsers) -> argparse.ArgumentParser:
@@ -43,6 +41,7 @@ def add_view_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--max-frames", type=positive_int, default=MAX_FRAMES, metavar="N",
                    help=f"at most this many frames; the frame rate is lowered to fit "
                    f"(default {MAX_FRAMES})")
+    p.set_defaults(handler=cmd_view)
     return p
 
 
@@ -54,10 +53,12 @@ def add_export_parser(subparsers) -> argparse.ArgumentParser:
                               "scenario as TOML.")
     p.add_argument("run", type=Path, help="run archive (run.h5)")
     p.add_argument("--csv", type=Path, required=True, metavar="DIR", help="output folder")
+    p.set_defaults(handler=cmd_export)
     return p
 
 
 def _size(path: Path) -> str:
+    """A file's size for people: ``830 kB``, ``1.4 MB``."""
     n = path.stat().st_size
     return f"{n / 1e6:.1f} MB" if n >= 1e5 else f"{n / 1e3:.0f} kB"
 

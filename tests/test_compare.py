@@ -1,0 +1,88 @@
+"""``twinlift compare`` and :func:`twinlift.analysis.compare.compare` (docs/compare.md)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from twinlift.analysis.compare import METRICS, compare, parse_controllers, study_scenarios
+from twinlift.cli import main
+from twinlift.errors import ScenarioError
+
+
+@pytest.fixture(scope="module")
+def small():
+    study = study_scenarios(duration=1.0)
+    return {"paper": study["paper"], "gusts": study["gusts"]}
+
+
+def test_compare_is_reproducible_and_complete(small):
+    first = compare(small, ["geometric", "lqr"], samples=4, seed=5)
+    again = compare(small, ["geometric", "lqr"], samples=4, seed=5)
+    pd.testing.assert_frame_equal(first, again)
+    assert list(first.columns) == ["scenario", "controller", *METRICS]
+    assert list(zip(first["scenario"], first["controller"], strict=True)) == [
+        ("paper", "geometric"), ("paper", "lqr"), ("gusts", "geometric"), ("gusts", "lqr")]
+    assert (first["robust.samples"] == 4).all()
+    assert first["robust.completed"].between(0, 1).all()
+    other = compare(small, ["geometric"], samples=4, seed=6)
+    assert not np.array_equal(other["robust.final_e_x_p90"], first["robust.final_e_x_p90"][::2])
+
+
+def test_compare_metrics_are_those_of_the_nominal_run(small):
+    import warnings
+
+    import twinlift as tl
+
+    table = compare({"paper": small["paper"]}, ["decoupled"], samples=0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        r = tl.simulate(small["paper"].replace({"controller.kind": "decoupled"}))
+    row = table.iloc[0]
+    assert row["rms.e_x"] == pytest.approx(np.sqrt(np.mean(r.errors["e_x"] ** 2)))
+    assert row["u_peak"] == pytest.approx(r.thrust_norms.max())
+    assert row["tension_min"] == pytest.approx(r.tensions.min())
+    assert row["final.max"] == pytest.approx(r.error_array[-1].max())
+    assert row["robust.samples"] == 0 and np.isnan(row["robust.converged"])
+
+
+@pytest.mark.parametrize("text, message", [
+    ("geometric,pid", "'pid' is not a controller; allowed: geometric, decoupled, lqr"),
+    ("lqr,lqr", "lists a controller twice"), (" , ", "give at least one")])
+def test_bad_controller_lists_are_refused(text, message):
+    with pytest.raises(ScenarioError, match=message):
+        parse_controllers(text)
+
+
+def test_cli_writes_the_tables_and_refuses_to_overwrite(tmp_path, capsys):
+    out = tmp_path / "cmp"
+    argv = ["compare", "paper", "--controllers", "geometric,decoupled", "--samples", "2",
+            "--duration", "0.5", "--out", str(out), "--quiet"]
+    assert main(argv) == 0
+    printed = capsys.readouterr().out
+    assert printed.startswith("| scenario | controller |")
+    for name in ("compare.csv", "compare.md", "compare.json", "compare_errors.png",
+                 "compare_bars.png"):
+        assert (out / name).stat().st_size > 0, name
+    data = json.loads((out / "compare.json").read_text())
+    assert data["controllers"] == ["geometric", "decoupled"] and len(data["rows"]) == 2
+    assert pd.read_csv(out / "compare.csv")["controller"].tolist() == ["geometric", "decoupled"]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--force" in err[0] and "compare.json" in err[0]
+    assert main([*argv, "--force"]) == 0
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["compare", "nowhere", "--out", "{out}"], "SCENARIO = 'nowhere': not a file; allowed"),
+    (["compare", "paper", "--controllers", "pid", "--out", "{out}"], "'pid' is not a controller"),
+])
+def test_cli_bad_input_is_one_line_exit_2(tmp_path, capsys, argv, message):
+    argv = [a.replace("{out}", str(tmp_path / "x")) for a in argv]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and message in err[0]
+    assert not (tmp_path / "x").exists()
