@@ -88,6 +88,7 @@ def _control_rows(pf, pi, ctrl, X, ref, mem, n_history, dt, at_sample, out):
     slopes = np.zeros((4, 0))
     scratch = np.zeros(0)
     dist_local = np.zeros((3, 4, 3))
+    attitudes = np.zeros((2, 3, 3))
     given = np.zeros((0, n_state))
     for r in range(X.shape[0]):
         m = mem[r]
@@ -98,7 +99,7 @@ def _control_rows(pf, pi, ctrl, X, ref, mem, n_history, dt, at_sample, out):
                        m[_M_RATES:_M_RATES + 12].reshape((2, 2, 3)),
                        m[_M_HISTORY:_M_HISTORY + 36].reshape((2, 2, 3, 3)),
                        n_history[r:r + 1], slopes, scratch, scratch,
-                       out[r, _O_ERR:_O_ERR + 8], dist_local, given)
+                       out[r, _O_ERR:_O_ERR + 8], dist_local, given, attitudes)
         x = X[r]
         o = out[r]
         if not at_sample:  # the law computes the error norms at control instants only

@@ -65,13 +65,13 @@ def plant_for(model, kind: str = "geometric", *, full: bool = False) -> Plant:
         return Plant(f"reduced_{kind}",
                      bound_copy(plants.reduced_evaluate.py_func, kind, part, controller_law=law),
                      bound_copy(plants.reduced_slope.py_func, kind, part, controller_law=law),
-                     plants.reduced_retract, plants.reduced_separation)
+                     plants.reduced_retract, plants.reduced_separation, True)
     commands = bound_copy(plants.full_commands.py_func, kind, plants.PART, controller_law=law)
     part = plants.PART
     return Plant(f"full_{kind}",
                  bound_copy(plants.full_evaluate.py_func, kind, part, full_commands=commands),
                  bound_copy(plants.full_slope.py_func, kind, part, full_commands=commands),
-                 plants.full_retract, plants.full_separation)
+                 plants.full_retract, plants.full_separation, True)
 
 
 def law_of(kind: str) -> Callable:

@@ -263,6 +263,15 @@ def _rows_serial(model0, opts, sig0, X0, p_plant, p_ctrl, gains, cable, sample_s
 # =============================================================================================
 
 
+#: Numba options of the loop copies: no reference counting. The loop allocates nothing, and the
+#: increfs/decrefs of the arrays inside the named tuples (hundreds in the inlined parts, each an
+#: atomic operation) made the paper's 10,000-step kernel ~2x slower (13.9 ms against 6.5 ms
+#: without them, bit-identical); the callees that are real calls keep their own NRT.
+LOOP = {"cache": True, "nogil": True, "_nrt": False}
+#: the same with NRT, for plants whose parts allocate (``Plant.nrt``: the baseline laws)
+LOOP_NRT = {"cache": True, "nogil": True}
+
+
 def advance_for(plant):
     """The compiled :func:`_advance` of ``plant`` (a :data:`twinlift.engine.plants.Plant`)."""
     return bound_copy(_advance, plant.name, PART, plant_slope=plant.slope,
@@ -273,7 +282,8 @@ def loop_for(plant, record):
     """The compiled loop of ``plant`` with the recorder ``record`` (a compiled function of
     :mod:`twinlift.engine.record`)."""
     name = record.py_func.__name__
-    return bound_copy(_run_loop, f"{plant.name}__{name}", plant_evaluate=plant.evaluate,
+    options = LOOP_NRT if plant.nrt else LOOP
+    return bound_copy(_run_loop, f"{plant.name}__{name}", options, plant_evaluate=plant.evaluate,
                       plant_separation=plant.separation, plant_advance=advance_for(plant),
                       recorder=record)
 

@@ -117,7 +117,7 @@ def new_workspace(n_state, given):
                      np.zeros((2, 3)), np.zeros((2, 3)), np.zeros(2), np.zeros((2, 2, 3)),
                      np.zeros((2, 2, 3, 3)), np.zeros(1, dtype=np.int64),
                      np.zeros((4, n_state)), np.zeros(n_state), np.zeros(n_state),
-                     np.zeros(8), np.zeros((3, 4, 3)), given)
+                     np.zeros(8), np.zeros((3, 4, 3)), given, np.zeros((2, 3, 3)))
 
 
 # =============================================================================================
@@ -169,11 +169,21 @@ def reduced_separation(model, X, ws):
 # =============================================================================================
 
 
-@njit(cache=True, nogil=True)
-def rotation_slot(X, j):
-    """The (3, 3) view of R_j inside the full state (row-major)."""
+@njit(**PART)
+def copy_rotations(X, R):
+    """R_1, R_2 out of the full state into ``R`` (2, 3, 3) (row-major)."""
+    for j in range(2):
+        start = F_R_1 + 12 * j
+        for r in range(3):
+            for c in range(3):
+                R[j, r, c] = X[start + 3 * r + c]
+
+
+@njit(cache=True, nogil=True, inline="always")
+def thrust_axis(X, j):
+    """``R_j e3`` (the third column of R_j, row-major in the full state) as a 3-tuple."""
     start = F_R_1 + 12 * (j - 1)
-    return X[start:start + 9].reshape((3, 3))
+    return X[start + 2], X[start + 5], X[start + 8]
 
 
 @njit(**PART)
@@ -234,11 +244,11 @@ def plant_rhs(model, X, forces, moments, dist, out):
         reduced_rhs_given_tensions(X, f_1, f_2, T_1, T_2, p_plant, dist, out)
     if model.attitude_on:
         for j in range(1, 3):
-            R = rotation_slot(X, j)
             base = F_R_1 + 12 * (j - 1)
             Omega = vec(X, base + 9)
             for i in range(3):
-                r_x_w = cross((R[i, 0], R[i, 1], R[i, 2]), Omega)  # row i of R hat(Ω)
+                row = (X[base + 3 * i], X[base + 3 * i + 1], X[base + 3 * i + 2])
+                r_x_w = cross(row, Omega)  # row i of R hat(Ω)
                 store(out, base + 3 * i, r_x_w)
             store(out, base + 9, angular_acceleration(Omega, vec(moments[j - 1], 0), model.J_Q))
     else:
@@ -252,7 +262,7 @@ def _attitude_command(model, X, j, u, ws):
     """Thrust f_j R_j e3 and moment M_j of quadrotor j (§5) into ``ws.forces``/``ws.moments``,
     from ``u`` and the desired attitude and rates already in ``ws``."""
     att = model.att
-    R = rotation_slot(X, j)
+    R = ws.R[j - 1]
     Omega = vec(X, F_R_1 + 12 * (j - 1) + 9)
     _, _, f, M = attitude_control(u, R, Omega, ws.R_d[j - 1], vec(ws.rates[j - 1, 0], 0),
                                   vec(ws.rates[j - 1, 1], 0), model.J_Q, att[A_K_R],
@@ -277,8 +287,11 @@ def _update_rates(model, opts, ws):
             for c in range(3):
                 ws.rates[j, 0, c] = 0.0
                 ws.rates[j, 1, c] = 0.0
-    ws.history[1] = ws.history[0]
-    ws.history[0] = ws.R_d
+    for j in range(2):  # element copies: the loop runs without NRT (no temporaries)
+        for r in range(3):
+            for c in range(3):
+                ws.history[1, j, r, c] = ws.history[0, j, r, c]
+                ws.history[0, j, r, c] = ws.R_d[j, r, c]
     ws.n_history[0] = min(n_history + 1, 2)
 
 
@@ -294,6 +307,8 @@ def full_commands(model, opts, X, xd_row, qd_row, ws, at_sample):
     heading, with the quadrotor and quantity.
     """
     measure(model, X, ws.xm, ws.cables)
+    if model.attitude_on:
+        copy_rotations(X, ws.R)
     u_1, u_2, n_1, n_2 = controller_law(model, ws.xm, xd_row, qd_row, ws.err, at_sample)
     problem = 0
     index = 0
@@ -350,12 +365,12 @@ def full_slope(model, opts, X, stage, s, xd, qd, i_stage, dist_row, ws, sample, 
     hold_thrust = opts.method == INT_RK4_ZOH and model.attitude_on
     if hold_thrust and s == 1:  # f_j from the sample's applied force and attitude
         for j in range(2):
-            ws.f_held[j] = dot(vec(ws.forces[j], 0), column(rotation_slot(X, j + 1), 2))
+            ws.f_held[j] = dot(vec(ws.forces[j], 0), thrust_axis(X, j + 1))
     if opts.method == INT_RK4:
         full_commands(model, opts, stage, xd[i_stage], qd[i_stage], ws, False)
     elif hold_thrust:
         for j in range(2):
-            store(ws.forces[j], 0, scale(ws.f_held[j], column(rotation_slot(stage, j + 1), 2)))
+            store(ws.forces[j], 0, scale(ws.f_held[j], thrust_axis(stage, j + 1)))
     plant_rhs(model, stage, ws.forces, ws.moments, dist_row, out)
 
 
@@ -388,8 +403,8 @@ def full_separation(model, X, ws):
 
 @njit(cache=True, nogil=True)
 def attitude_error_norms(X, j, ws):
-    """``(|e_R|, |e_Ω|)`` of quadrotor j at the sample (§5)."""
-    R = rotation_slot(X, j)
+    """``(|e_R|, |e_Ω|)`` of quadrotor j at the sample (§5; ``ws.R`` holds its attitudes)."""
+    R = ws.R[j - 1]
     Omega = vec(X, F_R_1 + 12 * (j - 1) + 9)
     e_R, e_W, _ = attitude_errors(R, Omega, ws.R_d[j - 1], vec(ws.rates[j - 1, 0], 0))
     return norm(e_R), norm(e_W)
@@ -404,5 +419,6 @@ def closed_loop_derivative(model, opts, X, xd_row, qd_row, dist_row, ws, out):
 
 
 #: the two plants, as the loop takes them
-REDUCED = Plant("reduced", reduced_evaluate, reduced_slope, reduced_retract, reduced_separation)
-FULL = Plant("full", full_evaluate, full_slope, full_retract, full_separation)
+REDUCED = Plant("reduced", reduced_evaluate, reduced_slope, reduced_retract, reduced_separation,
+                False)
+FULL = Plant("full", full_evaluate, full_slope, full_retract, full_separation, False)

@@ -14,9 +14,9 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from twinlift.engine.plants import attitude_error_norms, rotation_slot
+from twinlift.engine.plants import attitude_error_norms
 from twinlift.geometry import store, vec
-from twinlift.layout import ERROR_SIZE, F_OMEGA_1, MODEL_ELASTIC, STATE_SIZE
+from twinlift.layout import ERROR_SIZE, F_OMEGA_1, F_R_1, MODEL_ELASTIC, STATE_SIZE
 from twinlift.metrics import error_magnitude, settling_update
 
 # --- the loop's carry: what one chunk hands to the next (float64 slots) ----------------------
@@ -77,7 +77,10 @@ def record_series(out, k, model, X, sample, ws):
         for j in range(2):
             for c in range(3):
                 applied[k, j, c] = ws.forces[j, c]
-            attitudes[k, j] = rotation_slot(X, j + 1)
+            base = F_R_1 + 12 * j
+            for r in range(3):  # element copies: no array view (the loop runs without NRT)
+                for c in range(3):
+                    attitudes[k, j, r, c] = X[base + 3 * r + c]
             store(body_rates[k, j], 0, vec(X, F_OMEGA_1 + 12 * j))
             e_R, e_W = attitude_error_norms(X, j + 1, ws)
             attitude_errors[k, j, 0] = e_R

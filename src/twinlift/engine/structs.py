@@ -39,10 +39,12 @@ Sample = namedtuple("Sample", "n_1 n_2 u_1 u_2 T_1 T_2 problem index value")
 #: ``f_held`` (2,), desired rates ``rates`` (2, 2, 3), the two previous desired attitudes
 #: ``history`` (2, 2, 3, 3) and their count ``n_history`` (1,), stage slopes ``slopes`` (4, n),
 #: ``stage`` and ``X_next`` (n,), error norms ``err`` (8,), per-sample disturbance rows
-#: ``dist_local`` (3, 4, 3), and the given states ``given`` (m, n) a replay loads.
+#: ``dist_local`` (3, 4, 3), the given states ``given`` (m, n) a replay loads, and the current
+#: attitudes ``R`` (2, 3, 3) copied out of the state (the loop keeps no array views).
 Workspace = namedtuple("Workspace", "xm cables R_d forces moments f_held rates history "
-                                    "n_history slopes stage X_next err dist_local given")
+                                    "n_history slopes stage X_next err dist_local given R")
 
 #: A plant as the loop takes it (``twinlift.engine.plants``): a name (the suffix of its compiled
-#: loop) and four compiled functions.
-Plant = namedtuple("Plant", "name evaluate slope retract separation")
+#: loop), four compiled functions, and whether its loop needs Numba's reference counting (NRT:
+#: a part or control law that allocates or returns a new array; the loop is faster without).
+Plant = namedtuple("Plant", "name evaluate slope retract separation nrt")
