@@ -86,3 +86,13 @@ def test_cli_bad_input_is_one_line_exit_2(tmp_path, capsys, argv, message):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and message in err[0]
     assert not (tmp_path / "x").exists()
+
+
+def test_the_robustness_batch_runs_the_elastic_and_attitude_models():
+    """Batches cover every model: the robustness columns of paper-full are numbers, not NaN."""
+    import twinlift as tl
+
+    full = tl.Scenario.preset("paper-full").replace({"solver.duration": 0.2})
+    row = compare({"paper-full": full}, ["geometric"], samples=3, seed=2).iloc[0]
+    assert row["robust.samples"] == 3
+    assert 0.0 <= row["robust.completed"] <= 1.0 and np.isfinite(row["robust.final_e_x_p90"])

@@ -144,8 +144,8 @@ def _nominal_metrics(result) -> dict:
 def _robust_metrics(scenario, spec, samples: int, seed: int) -> dict:
     from twinlift.batch import simulate_batch
 
-    if samples == 0 or scenario.model != "reduced" or scenario.attitude.enabled:
-        nan = float("nan")  # the batch kernel runs the reduced plant without attitude layer
+    if samples == 0:
+        nan = float("nan")
         return {"robust.samples": 0, "robust.converged": nan, "robust.completed": nan,
                 "robust.final_e_x_p90": nan}
     table = simulate_batch(scenario, samples, seed=seed, spec=spec, progress=False)
