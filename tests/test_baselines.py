@@ -22,7 +22,7 @@ from twinlift.errors import ScenarioError
 from twinlift.layout import Q_1, Q_2, Q_R, STATE_SIZE, W_1, W_2, W_R, X_R
 from twinlift.models.reduced import reduced_rhs
 
-BASELINES = ("decoupled", "lqr")
+BASELINES = ("decoupled", "lqr", "cooperative")
 
 
 def hover(kind: str, model: str = "reduced", duration: float = 20.0) -> tl.Scenario:

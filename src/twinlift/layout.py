@@ -81,7 +81,7 @@ INT_RK4 = 2  # RK4 on the closed loop, controller evaluated at every stage
 INTEGRATORS: dict[str, int] = {"euler": INT_EULER, "rk4-zoh": INT_RK4_ZOH, "rk4": INT_RK4}
 #: the control laws a scenario can select (``[controller] kind``); each has its compiled kernel
 #: and its data in ``twinlift.engine.controllers``
-CONTROLLER_KINDS: tuple[str, ...] = ("geometric", "decoupled", "lqr")
+CONTROLLER_KINDS: tuple[str, ...] = ("geometric", "decoupled", "lqr", "cooperative")
 #: internal: the loop loads the next state from given samples (the adaptive path's replay)
 INT_REPLAY = 3
 

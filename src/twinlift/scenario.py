@@ -93,11 +93,12 @@ class LqrOptions(Frozen):
 
 class ControllerOptions(Frozen):
     """The control law and its options (the geometric controller: ``docs/equations.md`` §4;
-    the baselines ``decoupled`` and ``lqr``: ``docs/compare.md``)."""
+    the baselines ``decoupled``, ``lqr`` and ``cooperative``: ``docs/compare.md``)."""
 
     kind: Literal[CONTROLLER_KINDS] = Field(  # type: ignore[valid-type]
         "geometric", description="control law: geometric (the paper's), decoupled (per-quadrotor "
-                                 "position PD, load-unaware) or lqr (LQR about hover)")
+                                 "position PD, load-unaware), lqr (LQR about hover) or "
+                                 "cooperative (load-wrench PD and cable loops, Lee family)")
     lqr: LqrOptions | None = Field(None, description="kind = lqr: the Bryson weights "
                                                      "(default: LqrOptions())")
     feedforward: Literal["exact", "no-cable-acceleration", "none"] = Field(

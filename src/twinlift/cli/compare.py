@@ -10,6 +10,7 @@ from pathlib import Path
 from twinlift.cli.argtypes import positive_float
 from twinlift.cli.common import EXIT_BAD_INPUT, EXIT_OK, add_force_option, refuse_overwrite
 from twinlift.errors import ScenarioError
+from twinlift.layout import CONTROLLER_KINDS
 
 #: the study's built-in scenario names (twinlift.analysis.compare.study_scenarios)
 STUDY_NAMES = ("paper", "aggressive", "gusts", "heavy-rod")
@@ -36,8 +37,9 @@ def add_compare_parser(subparsers) -> argparse.ArgumentParser:
                     "compare_bars.png (docs/compare.md).")
     p.add_argument("scenarios", nargs="+", metavar="SCENARIO",
                    help="a scenario TOML file or a study name: " + ", ".join(STUDY_NAMES))
-    p.add_argument("--controllers", default="geometric,decoupled,lqr",
-                   help="comma-separated controller kinds (default geometric,decoupled,lqr)")
+    every = ",".join(CONTROLLER_KINDS)
+    p.add_argument("--controllers", default=every,
+                   help=f"comma-separated controller kinds (default {every})")
     p.add_argument("--samples", type=_nonnegative_int, default=256,
                    help="robustness batch size per pair (default 256; 0: none)")
     p.add_argument("--seed", type=_nonnegative_int, default=0, help="seed of the batch design")

@@ -21,6 +21,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from twinlift.control.cooperative import cooperative_control
 from twinlift.control.decoupled import decoupled_control
 from twinlift.control.geometric import geometric_control
 from twinlift.control.lqr import lqr_control, lqr_data
@@ -35,8 +36,12 @@ CONTROLLERS: dict[str, tuple[Callable, Callable | None]] = {
     "geometric": (geometric_control, None),
     "decoupled": (decoupled_control, None),
     "lqr": (lqr_control, lambda scenario: lqr_data(scenario, reduced_rhs)),
+    "cooperative": (cooperative_control, None),
 }
 assert set(CONTROLLERS) == set(CONTROLLER_KINDS), "layout.CONTROLLER_KINDS and CONTROLLERS"
+#: the laws whose plants keep Numba's reference counting (``Plant.nrt``; ``lqr`` allocates);
+#: the others run in the loops without NRT, which fail to compile a law that allocates
+NRT_LAWS: frozenset[str] = frozenset({"decoupled", "lqr"})
 
 
 def controller_data(scenario) -> np.ndarray:
@@ -65,13 +70,13 @@ def plant_for(model, kind: str = "geometric", *, full: bool = False) -> Plant:
         return Plant(f"reduced_{kind}",
                      bound_copy(plants.reduced_evaluate.py_func, kind, part, controller_law=law),
                      bound_copy(plants.reduced_slope.py_func, kind, part, controller_law=law),
-                     plants.reduced_retract, plants.reduced_separation, True)
+                     plants.reduced_retract, plants.reduced_separation, kind in NRT_LAWS)
     commands = bound_copy(plants.full_commands.py_func, kind, plants.PART, controller_law=law)
     part = plants.PART
     return Plant(f"full_{kind}",
                  bound_copy(plants.full_evaluate.py_func, kind, part, full_commands=commands),
                  bound_copy(plants.full_slope.py_func, kind, part, full_commands=commands),
-                 plants.full_retract, plants.full_separation, True)
+                 plants.full_retract, plants.full_separation, kind in NRT_LAWS)
 
 
 def law_of(kind: str) -> Callable:
