@@ -19,7 +19,10 @@ from twinlift.errors import ScenarioError
 from twinlift.result import Result
 from twinlift.scenario import Scenario
 
-__all__ = ["simulate", "project_initial_state", "OVERRIDES"]
+__all__ = ["simulate", "project_initial_state", "OVERRIDES", "ENGINES"]
+
+#: the plants simulate() can fly the controller on (``engine=``; ``docs/mujoco.md``)
+ENGINES = ("native", "mujoco")
 
 
 #: keyword overrides of simulate() -> dotted scenario path
@@ -35,7 +38,7 @@ OVERRIDES = {
 def simulate(scenario: Scenario, *, integrator: str | None = None, dt: float | None = None,
              duration: float | None = None, divergence_limit: float | None = None,
              feedforward: str | None = None, progress: bool | None = None,
-             raise_on_failure: bool = False) -> Result:
+             raise_on_failure: bool = False, engine: str = "native") -> Result:
     """Simulate the closed loop of a scenario; keyword options override the scenario's own.
 
     Parameters
@@ -51,6 +54,10 @@ def simulate(scenario: Scenario, *, integrator: str | None = None, dt: float | N
         Show a tqdm progress bar; by default only for runs expected to last over ~2 s.
     raise_on_failure : bool
         Raise ``RuntimeError`` (with the event message) instead of returning a stopped Result.
+    engine : {"native", "mujoco"}
+        ``"mujoco"`` flies the same controller on MuJoCo's model of the plant
+        (``docs/mujoco.md``: elastic cables, ``rk4-zoh`` or ``rk4``; needs
+        ``pip install 'twinlift[mujoco]'``).
 
     Returns
     -------
@@ -62,6 +69,9 @@ def simulate(scenario: Scenario, *, integrator: str | None = None, dt: float | N
     if not isinstance(scenario, Scenario):
         raise ScenarioError(
             f"scenario: expected a twinlift.Scenario, got {type(scenario).__name__}")
+    if engine not in ENGINES:
+        raise ScenarioError(f"engine = {engine!r}: unknown engine; allowed: "
+                            f"{', '.join(map(repr, ENGINES))}", field="engine")
     given = {"integrator": integrator, "dt": dt, "duration": duration,
              "divergence_limit": divergence_limit, "feedforward": feedforward}
     changes = {OVERRIDES[k]: v for k, v in given.items() if v is not None}
@@ -70,7 +80,11 @@ def simulate(scenario: Scenario, *, integrator: str | None = None, dt: float | N
 
     step_hint = check_step(sc)  # warns (StepSizeWarning) when dt exceeds the stability estimate
 
-    if sc.solver.adaptive:
+    if engine == "mujoco":
+        from twinlift.mujoco.engine import simulate_mujoco
+
+        result = simulate_mujoco(sc, progress)
+    elif sc.solver.adaptive:
         from twinlift.engine.adaptive import simulate_stiff
 
         result = simulate_stiff(sc, compile_scenario(sc), progress)

@@ -64,6 +64,9 @@ def add_run_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--duration", type=positive_float, help="final time, s")
     p.add_argument("--feedforward", choices=sorted(FEEDFORWARD_MODES),
                    help="cable-loop feed-forward (exact, no-cable-acceleration, none)")
+    p.add_argument("--engine", choices=("native", "mujoco"),
+                   help="the plant the controller flies: native (default) or mujoco (elastic "
+                        "cables, rk4/rk4-zoh; needs twinlift[mujoco]; docs/mujoco.md)")
     p.set_defaults(handler=cmd_run)
     return p
 
@@ -209,8 +212,8 @@ def cmd_run(args, received) -> int:
     scenario = scenario_of(args)
     out = args.out or Path("out") / scenario.name
     refuse_overwrite("run", out, "run.h5", args.force)
-    overrides = {k: getattr(args, k) for k in ("integrator", "dt", "duration", "feedforward")
-                 if getattr(args, k) is not None}
+    overrides = {k: getattr(args, k) for k in ("integrator", "dt", "duration", "feedforward",
+                                               "engine") if getattr(args, k) is not None}
     result, notes = simulate_quietly(scenario, progress=False if args.quiet else None,
                                      **overrides)
     if not args.quiet:
