@@ -8,8 +8,13 @@ sample they produce is checked against the compiled part, bit for bit.
 
 from __future__ import annotations
 
+import os
+import re
+import subprocess
+import sys
 import types
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -168,3 +173,42 @@ def test_a_control_law_plugs_into_every_plant(monkeypatch, preset, duration):
     assert np.all(hover.inputs[:, :, 2] == (p[0] + 0.5 * p[1]) * p[5])
     assert np.all(hover.inputs[:, :, :2] == 0.0) and not np.array_equal(hover.state,
                                                                          reference.state)
+
+
+# ------------------------------------------------------------------ reference counting stays on
+
+ROOT = Path(__file__).resolve().parents[1]
+_NRT_OPTION = re.compile(r"""["']_nrt["']\s*:|\b_nrt\s*=""")
+
+
+def test_no_compiled_function_turns_reference_counting_off():
+    """``_nrt=False`` on a loop makes Numba compile its non-inlined callees without NRT too and
+    cache them under the key of their NRT versions; NRT code that later links such a cached
+    copy corrupts the heap (``docs/architecture.md``; the slow test below reproduces it)."""
+    offenders = []
+    for path in sorted((ROOT / "src" / "twinlift").rglob("*.py")):
+        for n, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1):
+            code = line.split("#", 1)[0]
+            if _NRT_OPTION.search(code):
+                offenders.append(f"{path.relative_to(ROOT)}:{n}: {line.strip()}")
+    assert offenders == []
+
+
+@pytest.mark.slow
+def test_controller_after_simulate_in_fresh_processes_keeps_the_heap(tmp_path):
+    """The sequence that crashed with ``_nrt=False`` loops: a fresh Numba cache, ``simulate``
+    of the paper and of paper-full in one process, then ``Controller.step`` in two more (the
+    second loads everything from the cache)."""
+    run = ("import warnings, twinlift as tl; warnings.simplefilter('ignore');"
+           "[tl.simulate(tl.Scenario.preset(n).replace({'solver.duration': 0.05}),"
+           " progress=False) for n in ('paper', 'paper-full')]")
+    step = ("import warnings, numpy as np, twinlift as tl; warnings.simplefilter('ignore');"
+            "sc = tl.Scenario.preset('paper'); c = tl.Controller.from_scenario(sc);"
+            "x = tl.Plant.from_scenario(sc).initial_state();"
+            "[(c.step(k * 0.002, x), [np.zeros(i) for i in range(1, 200)]) for k in range(5)];"
+            "print('ok')")
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "numba")}
+    for code in (run, step, step):
+        proc = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                              text=True, timeout=1800)
+        assert proc.returncode == 0, proc.stderr[-2000:]

@@ -39,9 +39,6 @@ CONTROLLERS: dict[str, tuple[Callable, Callable | None]] = {
     "cooperative": (cooperative_control, None),
 }
 assert set(CONTROLLERS) == set(CONTROLLER_KINDS), "layout.CONTROLLER_KINDS and CONTROLLERS"
-#: the laws whose plants keep Numba's reference counting (``Plant.nrt``; ``lqr`` allocates);
-#: the others run in the loops without NRT, which fail to compile a law that allocates
-NRT_LAWS: frozenset[str] = frozenset({"decoupled", "lqr"})
 
 
 def controller_data(scenario) -> np.ndarray:
@@ -70,13 +67,13 @@ def plant_for(model, kind: str = "geometric", *, full: bool = False) -> Plant:
         return Plant(f"reduced_{kind}",
                      bound_copy(plants.reduced_evaluate.py_func, kind, part, controller_law=law),
                      bound_copy(plants.reduced_slope.py_func, kind, part, controller_law=law),
-                     plants.reduced_retract, plants.reduced_separation, kind in NRT_LAWS)
+                     plants.reduced_retract, plants.reduced_separation)
     commands = bound_copy(plants.full_commands.py_func, kind, plants.PART, controller_law=law)
     part = plants.PART
     return Plant(f"full_{kind}",
                  bound_copy(plants.full_evaluate.py_func, kind, part, full_commands=commands),
                  bound_copy(plants.full_slope.py_func, kind, part, full_commands=commands),
-                 plants.full_retract, plants.full_separation, kind in NRT_LAWS)
+                 plants.full_retract, plants.full_separation)
 
 
 def law_of(kind: str) -> Callable:

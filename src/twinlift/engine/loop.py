@@ -263,13 +263,13 @@ def _rows_serial(model0, opts, sig0, X0, p_plant, p_ctrl, gains, cable, sample_s
 # =============================================================================================
 
 
-#: Numba options of the loop copies: no reference counting. The loop allocates nothing, and the
-#: increfs/decrefs of the arrays inside the named tuples (hundreds in the inlined parts, each an
-#: atomic operation) made the paper's 10,000-step kernel ~2x slower (13.9 ms against 6.5 ms
-#: without them, bit-identical); the callees that are real calls keep their own NRT.
-LOOP = {"cache": True, "nogil": True, "_nrt": False}
-#: the same with NRT, for plants whose parts allocate (``Plant.nrt``: the baseline laws)
-LOOP_NRT = {"cache": True, "nogil": True}
+#: Numba options of the loop copies. Not ``_nrt=False``, although the increfs/decrefs of the
+#: arrays inside the named tuples cost ~2x on the paper's kernel: Numba compiles the non-inlined
+#: callees of a loop without NRT too and caches them under the same key as their NRT versions,
+#: and NRT code that later links such a copy from the cache (``tl.Controller``, any NRT caller)
+#: corrupts the heap ("malloc(): unaligned tcache chunk detected"; reproduced by running
+#: ``simulate`` and then ``Controller.step`` in two fresh processes; ``tests/test_engine.py``).
+LOOP = {"cache": True, "nogil": True}
 
 
 def advance_for(plant):
@@ -282,8 +282,7 @@ def loop_for(plant, record):
     """The compiled loop of ``plant`` with the recorder ``record`` (a compiled function of
     :mod:`twinlift.engine.record`)."""
     name = record.py_func.__name__
-    options = LOOP_NRT if plant.nrt else LOOP
-    return bound_copy(_run_loop, f"{plant.name}__{name}", options, plant_evaluate=plant.evaluate,
+    return bound_copy(_run_loop, f"{plant.name}__{name}", LOOP, plant_evaluate=plant.evaluate,
                       plant_separation=plant.separation, plant_advance=advance_for(plant),
                       recorder=record)
 

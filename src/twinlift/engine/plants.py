@@ -287,7 +287,7 @@ def _update_rates(model, opts, ws):
             for c in range(3):
                 ws.rates[j, 0, c] = 0.0
                 ws.rates[j, 1, c] = 0.0
-    for j in range(2):  # element copies: the loop runs without NRT (no temporaries)
+    for j in range(2):  # element copies: no temporaries
         for r in range(3):
             for c in range(3):
                 ws.history[1, j, r, c] = ws.history[0, j, r, c]
@@ -419,6 +419,5 @@ def closed_loop_derivative(model, opts, X, xd_row, qd_row, dist_row, ws, out):
 
 
 #: the two plants, as the loop takes them
-REDUCED = Plant("reduced", reduced_evaluate, reduced_slope, reduced_retract, reduced_separation,
-                False)
-FULL = Plant("full", full_evaluate, full_slope, full_retract, full_separation, False)
+REDUCED = Plant("reduced", reduced_evaluate, reduced_slope, reduced_retract, reduced_separation)
+FULL = Plant("full", full_evaluate, full_slope, full_retract, full_separation)

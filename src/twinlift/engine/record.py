@@ -78,7 +78,7 @@ def record_series(out, k, model, X, sample, ws):
             for c in range(3):
                 applied[k, j, c] = ws.forces[j, c]
             base = F_R_1 + 12 * j
-            for r in range(3):  # element copies: no array view (the loop runs without NRT)
+            for r in range(3):  # element copies: no array view, no temporaries
                 for c in range(3):
                     attitudes[k, j, r, c] = X[base + 3 * r + c]
             store(body_rates[k, j], 0, vec(X, F_OMEGA_1 + 12 * j))

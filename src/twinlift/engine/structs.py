@@ -45,6 +45,5 @@ Workspace = namedtuple("Workspace", "xm cables R_d forces moments f_held rates h
                                     "n_history slopes stage X_next err dist_local given R")
 
 #: A plant as the loop takes it (``twinlift.engine.plants``): a name (the suffix of its compiled
-#: loop), four compiled functions, and whether its loop needs Numba's reference counting (NRT:
-#: a part or control law that allocates or returns a new array; the loop is faster without).
-Plant = namedtuple("Plant", "name evaluate slope retract separation nrt")
+#: loop) and four compiled functions.
+Plant = namedtuple("Plant", "name evaluate slope retract separation")

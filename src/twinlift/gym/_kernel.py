@@ -35,9 +35,7 @@ from twinlift.models.reduced import (
 )
 
 # The engine's functions as the lanes kernel recompiles them (twinlift.engine.lanes): the same
-# source, inlined, error_model="numpy". Inlined into row bodies compiled without reference
-# counting (_nrt=False), no thread touches the reference counts of the shared arrays (atomic
-# operations on one cache line); on one thread a row went from 0.93 us to 0.63 us (measured).
+# source, inlined, error_model="numpy".
 _control = lane_version(control_terms)
 _norms_into = lane_version(error_norms_into)
 _disturbance = lane_version(disturbance_terms)
@@ -67,9 +65,11 @@ _BLOCK_SCALE = (0, 1, 2, 3, 2, 3, 2, 3)
 _OPTS = {"cache": True, "nogil": True, "inline": "always", "error_model": "numpy"}
 #: one row's body (and the controller): a real call from the loops (inlined into a parallel
 #: loop, Numba's parfor analysis fails on the inlined tuples), without reference counting
-_ROW = {"cache": True, "nogil": True, "_nrt": False, "error_model": "numpy"}
-_KERNEL = {"cache": True, "nogil": True, "parallel": True, "_nrt": False, "error_model": "numpy"}
-_SERIAL = {"cache": True, "nogil": True, "_nrt": False, "error_model": "numpy"}
+# not _nrt=False (faster, but see twinlift.engine.loop.LOOP: it corrupts the heap of NRT code
+# that links the cached callees)
+_ROW = {"cache": True, "nogil": True, "error_model": "numpy"}
+_KERNEL = {"cache": True, "nogil": True, "parallel": True, "error_model": "numpy"}
+_SERIAL = {"cache": True, "nogil": True, "error_model": "numpy"}
 
 
 @njit(**_ROW)  # a real call: one compiled copy of the controller serves every caller
