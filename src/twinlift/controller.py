@@ -36,7 +36,7 @@ from twinlift.events import (
     _message,
 )
 from twinlift.geometry import column, cross, dot, norm, scale, unit, vec
-from twinlift.layout import A_B1D, ERROR_NAMES
+from twinlift.layout import A_B1D, CMD_SIZE, ERROR_NAMES, VEH_SIZE
 from twinlift.state import State
 
 __all__ = ["Controller", "Command"]
@@ -57,22 +57,13 @@ _O_SIZE = 51
 _SNAP = 1e-9
 
 
-if "ctrl" in Model._fields:  # the engine's Model carries the control law's own data
-    @njit(cache=True, nogil=True)
-    def _model(pf, pi, ctrl):
-        """The engine's Model from the packed arrays (views, no copies)."""
-        return Model(pi[0], pi[1] != 0, pi[2] != 0, pf[_PF_PLANT:_PF_PLANT + 6],
-                     pf[_PF_CTRL:_PF_CTRL + 6], pf[_PF_GAINS:_PF_GAINS + 8], pi[3], pf[_PF_K],
-                     pf[_PF_C], pf[_PF_ATT:_PF_ATT + 8], pf[_PF_JQ:_PF_JQ + 9].reshape((3, 3)),
-                     ctrl)
-else:
-    @njit(cache=True, nogil=True)
-    def _model(pf, pi, ctrl):
-        """The engine's Model from the packed arrays (views, no copies)."""
-        return Model(pi[0], pi[1] != 0, pi[2] != 0, pf[_PF_PLANT:_PF_PLANT + 6],
-                     pf[_PF_CTRL:_PF_CTRL + 6], pf[_PF_GAINS:_PF_GAINS + 8], pi[3], pf[_PF_K],
-                     pf[_PF_C], pf[_PF_ATT:_PF_ATT + 8], pf[_PF_JQ:_PF_JQ + 9].reshape((3, 3)),
-                  np.zeros(0))
+@njit(cache=True, nogil=True)
+def _model(pf, pi, ctrl):
+    """The engine's Model from the packed arrays (views, no copies; the ideal vehicle)."""
+    return Model(pi[0], pi[1] != 0, pi[2] != 0, pf[_PF_PLANT:_PF_PLANT + 6],
+                 pf[_PF_CTRL:_PF_CTRL + 6], pf[_PF_GAINS:_PF_GAINS + 8], pi[3], pf[_PF_K],
+                 pf[_PF_C], pf[_PF_ATT:_PF_ATT + 8], pf[_PF_JQ:_PF_JQ + 9].reshape((3, 3)),
+                 ctrl, np.zeros(VEH_SIZE))
 
 
 @njit(cache=True, nogil=True)
@@ -90,6 +81,9 @@ def _control_rows(pf, pi, ctrl, X, ref, mem, n_history, dt, at_sample, out):
     dist_local = np.zeros((3, 4, 3))
     attitudes = np.zeros((2, 3, 3))
     given = np.zeros((0, n_state))
+    act_queue = np.zeros((1, 2, CMD_SIZE))
+    act_state = np.zeros((3, 2, CMD_SIZE))
+    act_count = np.zeros(1, dtype=np.int64)
     for r in range(X.shape[0]):
         m = mem[r]
         ws = Workspace(m[_M_XM:_M_XM + 24], m[_M_CABLES:_M_CABLES + 4].reshape((2, 2)),
@@ -99,7 +93,8 @@ def _control_rows(pf, pi, ctrl, X, ref, mem, n_history, dt, at_sample, out):
                        m[_M_RATES:_M_RATES + 12].reshape((2, 2, 3)),
                        m[_M_HISTORY:_M_HISTORY + 36].reshape((2, 2, 3, 3)),
                        n_history[r:r + 1], slopes, scratch, scratch,
-                       out[r, _O_ERR:_O_ERR + 8], dist_local, given, attitudes)
+                       out[r, _O_ERR:_O_ERR + 8], dist_local, given, attitudes, act_queue,
+                       act_state, act_count)
         x = X[r]
         o = out[r]
         if not at_sample:  # the law computes the error norms at control instants only
@@ -239,13 +234,17 @@ class Controller:
     Build it with :meth:`from_scenario`. The state it reads is the plant's layout
     (:attr:`kind`, :attr:`plant`, :attr:`size`: 24 reduced slots for the paper's setup, 48
     full slots with elastic cables or the attitude layer), as a :class:`twinlift.State` or an
-    array (n,) / (N, n) for N states at once (each row with its own memory).
+    array (n,) / (N, n) for N states at once (each row with its own memory). A scenario's
+    ``[vehicle]`` (limits, rate, delay, lag) belongs to the plant and is not applied here: the
+    command is what the control law asks for.
     """
 
     def __init__(self, scenario, *, dt: float | None = None):
         from twinlift.engine.compile import compile_scenario
         from twinlift.engine.controllers import uses_reduced_plant
 
+        if scenario.vehicle.active:  # the vehicle is the plant's: the law runs as commanded
+            scenario = scenario.replace({"vehicle": {}})
         prep = compile_scenario(scenario, warn=False)
         self._kernel = _kernel_for(getattr(prep, "controller", "geometric"))
         self.scenario = scenario

@@ -46,11 +46,13 @@ STATE_UNITS = {"x_r": "m", "v_r": "m/s", "q_r": "1", "omega_r": "rad/s", "q_1": 
 OPTIONAL_SERIES = {
     "plant_state": ("mixed", "elastic plant state, layout E_* (x_Q1 v_Q1 x_Q2 v_Q2 x_r v_r q_r "
                              "omega_r)"),
-    "applied_forces": ("N", "forces f_j R_j e3 applied by the attitude layer, inertial frame"),
+    "applied_forces": ("N", "forces applied (attitude layer: f_j R_j e3; vehicle: after its "
+                            "limits, delay and lag), inertial frame"),
     "cables": ("m, m/s", "cable length l_j and rate l_dot_j, last axis (l, l_dot)"),
     "attitudes": ("1", "quadrotor attitudes R_j, body to inertial"),
     "body_rates": ("rad/s", "quadrotor angular velocities Omega_j, body frame"),
     "attitude_errors": ("1, rad/s", "|e_Rj| and |e_Omegaj|, last axis (e_R, e_Omega)"),
+    "limits": ("1", "vehicle: bit flags of the active limits (1 thrust, 2 tilt, 4 moment)"),
 }
 ERROR_UNITS = {"e_x": "m", "e_v": "m/s", "e_qr": "1", "e_wr": "rad/s", "e_q1": "1",
                "e_w1": "rad/s", "e_q2": "1", "e_w2": "rad/s"}

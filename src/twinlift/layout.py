@@ -139,3 +139,23 @@ A_B1D = 3  # heading b1d (3 slots)
 A_MIN_THRUST = 6  # N; |u_j| below this: thrust axis undefined (fatal event)
 A_RATES_BACKWARD = 7  # 1.0: Ω_d, Ω̇_d by backward differences; 0.0: zero
 ATT_SIZE = 8
+
+# vehicle options (``[vehicle]``, docs/vehicle.md), shape (VEH_SIZE,); V_ON = 0.0: ideal vehicle
+V_ON = 0  # 1.0: the actuator path below runs (commands held over each step)
+V_F_MIN = 1  # N; thrust magnitude lower limit
+V_F_MAX = 2  # N; thrust magnitude upper limit (inf: none)
+V_TILT_COS = 3  # cos of the largest tilt of the commanded thrust from e3 (-1: none)
+V_TILT_SIN = 4  # its sin
+V_M_MAX = 5  # N m; body-moment limit per axis (3 slots, inf: none)
+V_ALPHA = 8  # exp(-dt/tau): one step of the first-order motor lag (0: no lag)
+V_RATE_STEPS = 9  # plant steps per control update (1: every step)
+V_DELAY_STEPS = 10  # plant steps between a command's computation and its effect
+V_LAG_MEAN = 11  # (tau/dt)(1 - exp(-dt/tau)): the lag's mean over a step (0: no lag)
+VEH_SIZE = 12
+
+# one command of the actuator path, per quadrotor, shape (CMD_SIZE,)
+CMD_U = 0  # the commanded thrust vector after the tilt limit, N (3 slots)
+CMD_F = 3  # the thrust magnitude after the limits, N
+CMD_AUX = 4  # point-mass: unit thrust direction; attitude layer: body moment M_j, N m (3)
+CMD_SATURATED = 7  # limits active: 1 thrust magnitude, 2 tilt, 4 moment (bit flags)
+CMD_SIZE = 8

@@ -36,6 +36,11 @@ class Plant:
         from twinlift.engine.controllers import plant_for, uses_reduced_plant
         from twinlift.engine.series import initial_plant_state
 
+        if scenario.vehicle.active:
+            raise ScenarioError(
+                "vehicle: tl.Plant models the ideal vehicle only (no limits, rate, delay or lag "
+                "yet); tl.simulate and tl.simulate_batch run [vehicle] (docs/vehicle.md)",
+                field="vehicle")
         integrator = scenario.solver.integrator if integrator is None else integrator
         if integrator not in STEP_METHODS:
             raise ScenarioError(

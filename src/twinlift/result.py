@@ -51,7 +51,8 @@ class Result:
         Elastic model: the plant's own state (layout ``E_*`` of :mod:`twinlift.layout`);
         ``state`` then holds the measured reduced state (cable directions from positions).
     applied_forces : (n, 2, 3) N, optional
-        Attitude layer: the forces ``f_j R_j e3`` actually applied (``inputs`` are commanded).
+        Attitude layer or ``[vehicle]``: the forces actually applied (``f_j R_j e3``; after the
+        vehicle's limits, delay and lag), while ``inputs`` are commanded.
     cables : (n, 2, 2), optional
         Elastic model: cable lengths ``l_j`` (m) and rates ``l̇_j`` (m/s).
     attitudes : (n, 2, 3, 3), optional
@@ -59,6 +60,9 @@ class Result:
     body_rates : (n, 2, 3) rad/s, optional
     attitude_errors : (n, 2, 2), optional
         ``|e_Rj|`` (-) and ``|e_Ωj|`` (rad/s).
+    limits : (n, 2), optional
+        ``[vehicle]``: bit flags of the limits active in the command applied at each sample
+        (1 thrust magnitude, 2 tilt, 4 moment); fractions in :meth:`summary`.
     """
 
     scenario: Scenario
@@ -77,12 +81,15 @@ class Result:
     attitudes: np.ndarray | None = None
     body_rates: np.ndarray | None = None
     attitude_errors: np.ndarray | None = None
+    limits: np.ndarray | None = None
     _cache: dict = field(default_factory=dict, repr=False)
 
     #: series present for every run, and those only some models record
     SERIES = ("t", "state", "inputs", "tensions", "error_array", "reference_array")
     OPTIONAL_SERIES = ("plant_state", "applied_forces", "cables", "attitudes", "body_rates",
-                       "attitude_errors")
+                       "attitude_errors", "limits")
+    #: bit flags of :attr:`limits`
+    LIMIT_FLAGS = {"thrust": 1, "tilt": 2, "moment": 4}
 
     def __post_init__(self):
         for name in self.SERIES:
@@ -166,7 +173,17 @@ class Result:
             "settling_time": self.settling_time(),
             "events": [e.as_dict() for e in self.events],
             "events_dropped": self.events_dropped,
+            **({} if self.limits is None else {"limited_fraction": self.limited_fraction()}),
         }
+
+    def limited_fraction(self) -> dict[str, list[float]]:
+        """``[vehicle]``: per limit (thrust, tilt, moment) the fraction of the samples at which
+        it was active in the applied command, per quadrotor (empty without a vehicle)."""
+        if self.limits is None or self.t.size == 0:
+            return {}
+        flags = self.limits.astype(np.int64)
+        return {name: [float(v) for v in ((flags & bit) != 0).mean(axis=0)]
+                for name, bit in self.LIMIT_FLAGS.items()}
 
     # ------------------------------------------------------------------ persistence
     def save(self, path: str | Path) -> Path:

@@ -114,7 +114,7 @@ def compile_scenario(sc: Scenario, *, warn: bool = True) -> Compiled:
                   bool(sc.cable.tension_only and plant == MODEL_ELASTIC), params, p_ctrl, gains,
                   sc.controller.feedforward_code, float(cable_k), float(cable_c),
                   sc.attitude.to_array(), np.array(sc.params.J_Q, dtype=float),
-                  controller_data(sc))
+                  controller_data(sc), sc.vehicle.to_array(solver.dt))
     options = Options(solver.integrator_code, float(solver.dt), int(n_steps),
                       float(sc.controller.min_cable_force), float(solver.divergence_limit),
                       float(solver.min_separation))

@@ -28,7 +28,7 @@ from twinlift.control.lqr import lqr_control, lqr_data
 from twinlift.engine import plants
 from twinlift.engine.specialise import bound_copy
 from twinlift.engine.structs import Plant
-from twinlift.layout import CONTROLLER_KINDS, MODEL_REDUCED
+from twinlift.layout import CONTROLLER_KINDS, MODEL_REDUCED, V_ON
 from twinlift.models.reduced import reduced_rhs
 
 #: kind -> (compiled law, data builder ``scenario -> 1-D array`` or None for no data)
@@ -51,8 +51,10 @@ def controller_data(scenario) -> np.ndarray:
 
 def uses_reduced_plant(model) -> bool:
     """Whether ``model`` runs on the 24-slot reduced plant: the paper's setup (reduced model,
-    thrust forces applied as commanded); everything else runs the 48-slot full plant."""
-    return model.plant == MODEL_REDUCED and not model.attitude_on
+    thrust forces applied as commanded, the ideal vehicle); everything else runs the 48-slot
+    full plant."""
+    return (model.plant == MODEL_REDUCED and not model.attitude_on
+            and model.vehicle[V_ON] == 0.0)
 
 
 def plant_for(model, kind: str = "geometric", *, full: bool = False) -> Plant:

@@ -27,7 +27,7 @@ import numpy as np
 from numba import njit, prange
 
 from twinlift.disturbances import hold_interval, random_ball_value
-from twinlift.engine.plants import PART, new_workspace
+from twinlift.engine.plants import PART, new_workspace, queue_length
 from twinlift.engine.record import (
     C_FATAL_CODE,
     C_FATAL_INDEX,
@@ -219,12 +219,12 @@ def _row(model0, opts, sig0, i, X0, p_plant, p_ctrl, gains, cable, sample_seed, 
          tr_thrust, metrics, imetrics):
     m = model0
     model = Model(m.plant, m.attitude_on, m.tension_only, p_plant[i], p_ctrl[i], gains[i],
-                  m.ff_mode, cable[i, 0], cable[i, 1], m.att, m.J_Q, m.ctrl)
+                  m.ff_mode, cable[i, 0], cable[i, 1], m.att, m.J_Q, m.ctrl, m.vehicle)
     g = sig0
     sig = Signals(g.xd, g.qd, g.dist, g.stride, g.random, g.hold, bound[i], g.channel_seed,
                   sample_seed[i])
     X = X0[i].copy()
-    ws = new_workspace(X.size, np.zeros((0, X.size)))
+    ws = new_workspace(X.size, np.zeros((0, X.size)), queue_length(model))
     carry = np.zeros(CARRY_SIZE)
     carry[C_FIRST_NEGATIVE] = -1.0
     carry[C_FATAL_VALUE] = np.nan

@@ -40,7 +40,15 @@ from twinlift.control.attitude import (
     desired_rates_backward,
 )
 from twinlift.control.geometric import geometric_control
-from twinlift.engine.structs import Plant, Sample, Workspace
+from twinlift.engine.structs import PART, Options, Plant, Sample, Workspace
+from twinlift.engine.vehicle import (
+    LIMIT_TILT,
+    apply_vehicle,
+    control_instant,
+    held_thrusts,
+    issue_command,
+    limit_tilt,
+)
 from twinlift.events import EV_HEADING_SINGULAR, EV_THRUST_SINGULAR
 from twinlift.geometry import (
     axpy,
@@ -63,6 +71,8 @@ from twinlift.layout import (
     A_K_R,
     A_MIN_THRUST,
     A_RATES_BACKWARD,
+    CMD_SATURATED,
+    CMD_SIZE,
     E_Q_R,
     E_V_Q1,
     E_V_Q2,
@@ -85,7 +95,10 @@ from twinlift.layout import (
     Q_2,
     Q_R,
     STATE_SIZE,
+    V_DELAY_STEPS,
+    V_ON,
     V_R,
+    V_RATE_STEPS,
     W_1,
     W_2,
     W_R,
@@ -101,23 +114,28 @@ from twinlift.models.reduced import (
     solve_tensions_disturbed,
 )
 
-#: Numba options of the plants' parts: inlined into the loop at the IR level, so a call passes
-#: no arguments (the named tuples of arrays would otherwise be copied at every call, measured at
-#: ~2x the time of the whole step) while each part keeps one definition
-PART = {"cache": True, "nogil": True, "inline": "always"}
 
 #: the control law the plants call (``twinlift.engine.controllers`` binds others in copies)
 controller_law = geometric_control
 
 
 @njit(cache=True, nogil=True)
-def new_workspace(n_state, given):
-    """A fresh :data:`Workspace` for a plant state of ``n_state`` slots."""
+def new_workspace(n_state, given, n_queue=1):
+    """A fresh :data:`Workspace` for a plant state of ``n_state`` slots; ``n_queue``: the
+    vehicle's delay steps + 1."""
     return Workspace(np.zeros(STATE_SIZE), np.zeros((2, 2)), np.zeros((2, 3, 3)),
                      np.zeros((2, 3)), np.zeros((2, 3)), np.zeros(2), np.zeros((2, 2, 3)),
                      np.zeros((2, 2, 3, 3)), np.zeros(1, dtype=np.int64),
                      np.zeros((4, n_state)), np.zeros(n_state), np.zeros(n_state),
-                     np.zeros(8), np.zeros((3, 4, 3)), given, np.zeros((2, 3, 3)))
+                     np.zeros(8), np.zeros((3, 4, 3)), given, np.zeros((2, 3, 3)),
+                     np.zeros((max(n_queue, 1), 2, CMD_SIZE)), np.zeros((3, 2, CMD_SIZE)),
+                     np.zeros(1, dtype=np.int64))
+
+
+@njit(cache=True, nogil=True)
+def queue_length(model):
+    """Length of the vehicle's delay ring: delay steps + 1."""
+    return int(model.vehicle[V_DELAY_STEPS]) + 1
 
 
 # =============================================================================================
@@ -260,7 +278,7 @@ def plant_rhs(model, X, forces, moments, dist, out):
 @njit(**PART)
 def _attitude_command(model, X, j, u, ws):
     """Thrust f_j R_j e3 and moment M_j of quadrotor j (§5) into ``ws.forces``/``ws.moments``,
-    from ``u`` and the desired attitude and rates already in ``ws``."""
+    from ``u`` and the desired attitude and rates already in ``ws``; returns ``(f_j, M_j)``."""
     att = model.att
     R = ws.R[j - 1]
     Omega = vec(X, F_R_1 + 12 * (j - 1) + 9)
@@ -269,6 +287,7 @@ def _attitude_command(model, X, j, u, ws):
                                   att[A_K_OMEGA], att[A_EPS_R])
     store(ws.forces[j - 1], 0, scale(f, column(R, 2)))
     store(ws.moments[j - 1], 0, M)
+    return f, M
 
 
 @njit(**PART)
@@ -305,11 +324,30 @@ def full_commands(model, opts, X, xd_row, qd_row, ws, at_sample):
     ``(u_1, u_2, n_1, n_2, problem, index, value)``: the control law's thrust forces and desired
     cable-force magnitudes; ``problem`` is 0 or the event code of a singular thrust axis /
     heading, with the quadrotor and quantity.
+
+    With a vehicle (``model.vehicle[V_ON]``, samples only: the vehicle holds its inputs over
+    each step) the controller runs at its own rate (between updates only the error norms of the
+    sample are computed and the latest command is returned), its command is limited, and the
+    applied forces and moments come out of the delay and the motor lag
+    (:mod:`twinlift.engine.vehicle`).
     """
     measure(model, X, ws.xm, ws.cables)
     if model.attitude_on:
         copy_rotations(X, ws.R)
+    vehicle = model.vehicle
+    with_vehicle = at_sample and vehicle[V_ON] != 0.0
+    if with_vehicle and not control_instant(vehicle, ws.act_count):
+        _, _, n_1, n_2 = controller_law(model, ws.xm, xd_row, qd_row, ws.err, True)
+        u_1, u_2 = held_thrusts(ws)
+        apply_vehicle(model, ws)
+        return u_1, u_2, n_1, n_2, 0, 0, 0.0
     u_1, u_2, n_1, n_2 = controller_law(model, ws.xm, xd_row, qd_row, ws.err, at_sample)
+    if with_vehicle:
+        latest = ws.act_state[0]
+        u_1, tilted_1 = limit_tilt(u_1, vehicle)
+        u_2, tilted_2 = limit_tilt(u_2, vehicle)
+        latest[0, CMD_SATURATED] = LIMIT_TILT if tilted_1 else 0
+        latest[1, CMD_SATURATED] = LIMIT_TILT if tilted_2 else 0
     problem = 0
     index = 0
     value = 0.0
@@ -331,10 +369,22 @@ def full_commands(model, opts, X, xd_row, qd_row, ws, at_sample):
         desired_attitude(u, b1d, ws.R_d[j - 1])
         if not at_sample:
             _attitude_command(model, X, j, u, ws)
+    f_1 = f_2 = 0.0
+    M_1 = M_2 = (0.0, 0.0, 0.0)
     if model.attitude_on and at_sample and problem == 0:
-        _update_rates(model, opts, ws)
-        _attitude_command(model, X, 1, u_1, ws)
-        _attitude_command(model, X, 2, u_2, ws)
+        if with_vehicle:  # the desired rates difference the controller's own period
+            period = opts.dt * vehicle[V_RATE_STEPS]
+            _update_rates(model, Options(opts.method, period, opts.n_steps,
+                                         opts.min_cable_force, opts.divergence_limit,
+                                         opts.min_separation), ws)
+        else:
+            _update_rates(model, opts, ws)
+        f_1, M_1 = _attitude_command(model, X, 1, u_1, ws)
+        f_2, M_2 = _attitude_command(model, X, 2, u_2, ws)
+    if with_vehicle and problem == 0:
+        issue_command(vehicle, model.attitude_on, u_1, f_1, M_1, ws.act_state[0, 0])
+        issue_command(vehicle, model.attitude_on, u_2, f_2, M_2, ws.act_state[0, 1])
+        apply_vehicle(model, ws)
     return u_1, u_2, n_1, n_2, problem, index, value
 
 

@@ -16,7 +16,15 @@ from numba import njit
 
 from twinlift.engine.plants import attitude_error_norms
 from twinlift.geometry import store, vec
-from twinlift.layout import ERROR_SIZE, F_OMEGA_1, F_R_1, MODEL_ELASTIC, STATE_SIZE
+from twinlift.layout import (
+    CMD_SATURATED,
+    ERROR_SIZE,
+    F_OMEGA_1,
+    F_R_1,
+    MODEL_ELASTIC,
+    STATE_SIZE,
+    V_ON,
+)
 from twinlift.metrics import error_magnitude, settling_update
 
 # --- the loop's carry: what one chunk hands to the next (float64 slots) ----------------------
@@ -53,10 +61,12 @@ def measured_state(model, X, ws):
 def record_series(out, k, model, X, sample, ws):
     """Sample k into the series ``out`` = (states (n, 24), plant_states (n, 24), inputs (n, 2, 3),
     applied (n, 2, 3), tensions (n, 2), errors (n, 8), cables (n, 2, 2), attitudes
-    (n, 2, 3, 3), body_rates (n, 2, 3), attitude_errors (n, 2, 2)); the plant states and cables
-    are written for the elastic plant only, the last four for the attitude layer only."""
+    (n, 2, 3, 3), body_rates (n, 2, 3), attitude_errors (n, 2, 2), limits (n, 2)); the plant
+    states and cables are written for the elastic plant only, the applied forces with the
+    attitude layer or a vehicle, the attitudes, rates and their errors for the attitude layer
+    only, the flags of the active vehicle limits with a vehicle only."""
     (states, plant_states, inputs, applied, tensions, errors, cables, attitudes, body_rates,
-     attitude_errors) = out
+     attitude_errors, limits) = out
     state = measured_state(model, X, ws)
     for n in range(STATE_SIZE):  # element loops: a slice assignment checks for overlap
         states[k, n] = state[n]
@@ -73,6 +83,11 @@ def record_series(out, k, model, X, sample, ws):
         for j in range(2):
             cables[k, j, 0] = ws.cables[j, 0]
             cables[k, j, 1] = ws.cables[j, 1]
+    if model.vehicle[V_ON] != 0.0:
+        for j in range(2):
+            limits[k, j] = ws.act_state[2, j, CMD_SATURATED]
+            for c in range(3):
+                applied[k, j, c] = ws.forces[j, c]
     if model.attitude_on:
         for j in range(2):
             for c in range(3):

@@ -15,10 +15,10 @@ from twinlift.engine import driver
 from twinlift.engine.compile import Compiled, initial_full_state
 from twinlift.engine.controllers import plant_for, uses_reduced_plant
 from twinlift.engine.loop import run_loop
-from twinlift.engine.plants import new_workspace
+from twinlift.engine.plants import new_workspace, queue_length
 from twinlift.engine.record import C_N_EVENTS, new_carry, record_series
 from twinlift.events import STATUS_NAMES, decode_events, new_event_arrays
-from twinlift.layout import ERROR_SIZE, INT_REPLAY, MODEL_ELASTIC, STATE_SIZE
+from twinlift.layout import ERROR_SIZE, INT_REPLAY, MODEL_ELASTIC, STATE_SIZE, V_ON
 from twinlift.result import Result
 
 
@@ -38,10 +38,17 @@ def series_arrays(model, n: int) -> tuple:
     """The recorder's output arrays for ``n`` samples (zero rows for what the plant lacks)."""
     elastic = n if model.plant == MODEL_ELASTIC else 0
     attitude = n if model.attitude_on else 0
+    vehicle = n if has_vehicle(model) else 0
+    applied = max(attitude, vehicle)
     return (np.empty((n, STATE_SIZE)), np.empty((elastic, STATE_SIZE)), np.empty((n, 2, 3)),
-            np.empty((attitude, 2, 3)), np.empty((n, 2)), np.empty((n, ERROR_SIZE)),
+            np.empty((applied, 2, 3)), np.empty((n, 2)), np.empty((n, ERROR_SIZE)),
             np.empty((elastic, 2, 2)), np.empty((attitude, 2, 3, 3)), np.empty((attitude, 2, 3)),
-            np.empty((attitude, 2, 2)))
+            np.empty((attitude, 2, 2)), np.empty((vehicle, 2)))
+
+
+def has_vehicle(model) -> bool:
+    """Whether ``model`` runs a vehicle (``[vehicle]`` differs from the ideal one)."""
+    return bool(model.vehicle[V_ON] != 0.0)
 
 
 def run_series(sc, prep: Compiled, progress: bool | None, *,
@@ -53,7 +60,7 @@ def run_series(sc, prep: Compiled, progress: bool | None, *,
     if given is None:
         X = initial_plant_state(sc, prep)
         n = opts.n_steps + 1
-        ws = new_workspace(X.size, np.zeros((0, X.size)))
+        ws = new_workspace(X.size, np.zeros((0, X.size)), queue_length(model))
     else:
         plant = plant_for(model, prep.controller, full=True)
         given = np.ascontiguousarray(given, dtype=float)
@@ -74,9 +81,10 @@ def run_series(sc, prep: Compiled, progress: bool | None, *,
     n_events = int(carry[C_N_EVENTS])
     decoded = decode_events(*events, n_events, opts.dt)
     (states, plant_states, inputs, applied, tensions, errors, cables, attitudes, body_rates,
-     attitude_errors) = out
+     attitude_errors, limits) = out
     elastic = model.plant == MODEL_ELASTIC
     attitude = model.attitude_on
+    vehicle = has_vehicle(model)
     return Result(
         scenario=sc,
         t=prep.t[:n_samples],
@@ -89,9 +97,10 @@ def run_series(sc, prep: Compiled, progress: bool | None, *,
         status=STATUS_NAMES[status_code],
         events_dropped=n_events - len(decoded),
         plant_state=plant_states[:n_samples] if elastic else None,
-        applied_forces=applied[:n_samples] if attitude else None,
+        applied_forces=applied[:n_samples] if attitude or vehicle else None,
         cables=cables[:n_samples] if elastic else None,
         attitudes=attitudes[:n_samples] if attitude else None,
         body_rates=body_rates[:n_samples] if attitude else None,
         attitude_errors=attitude_errors[:n_samples] if attitude else None,
+        limits=limits[:n_samples] if vehicle else None,
     )

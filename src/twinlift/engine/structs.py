@@ -10,13 +10,19 @@ from __future__ import annotations
 
 from collections import namedtuple
 
+#: Numba options of the plants' parts: inlined into the loop at the IR level, so a call passes
+#: no arguments (the named tuples of arrays would otherwise be copied at every call, measured at
+#: ~2x the time of the whole step) while each part keeps one definition
+PART = {"cache": True, "nogil": True, "inline": "always"}
+
 #: The static model of a run (read-only in the kernels): plant code (``MODEL_*``), attitude layer
 #: on/off, tension-only cables (elastic plant only), plant and controller parameters (6,), gains
 #: (8,), feed-forward mode, cable stiffness k (N/m) and damping c (N s/m), attitude settings
 #: (ATT_SIZE,), the quadrotor inertia J_Q (3, 3) kg m^2, and the control law's own data ``ctrl``
-#: (1-D, its layout is the law's; empty for the geometric controller).
+#: (1-D, its layout is the law's; empty for the geometric controller), and the vehicle options
+#: ``vehicle`` (VEH_SIZE,) (``V_ON`` = 0: the ideal vehicle).
 Model = namedtuple("Model", "plant attitude_on tension_only p_plant p_ctrl gains ff_mode "
-                            "cable_k cable_c att J_Q ctrl")
+                            "cable_k cable_c att J_Q ctrl vehicle")
 #: Options of the loop: integrator code (``INT_*``), step dt (s), number of steps, and the
 #: thresholds of the guards (N, error-norm limit, m).
 Options = namedtuple("Options", "method dt n_steps min_cable_force divergence_limit "
@@ -40,9 +46,14 @@ Sample = namedtuple("Sample", "n_1 n_2 u_1 u_2 T_1 T_2 problem index value")
 #: ``history`` (2, 2, 3, 3) and their count ``n_history`` (1,), stage slopes ``slopes`` (4, n),
 #: ``stage`` and ``X_next`` (n,), error norms ``err`` (8,), per-sample disturbance rows
 #: ``dist_local`` (3, 4, 3), the given states ``given`` (m, n) a replay loads, and the current
-#: attitudes ``R`` (2, 3, 3) copied out of the state (the loop keeps no array views).
+#: attitudes ``R`` (2, 3, 3) copied out of the state (the loop keeps no array views); the
+#: vehicle's memory (``twinlift.engine.vehicle``): issued commands of the last samples
+#: ``act_queue`` (D, 2, CMD_SIZE) (a ring over the delay), ``act_state`` (3, 2, CMD_SIZE): the
+#: latest issued command, the first one, the motor-lag state (its CMD_SATURATED slot: the flags
+#: of the command applied); ``act_count`` (1,) int64: samples seen.
 Workspace = namedtuple("Workspace", "xm cables R_d forces moments f_held rates history "
-                                    "n_history slopes stage X_next err dist_local given R")
+                                    "n_history slopes stage X_next err dist_local given R "
+                                    "act_queue act_state act_count")
 
 #: A plant as the loop takes it (``twinlift.engine.plants``): a name (the suffix of its compiled
 #: loop) and four compiled functions.

@@ -1,0 +1,167 @@
+"""The vehicle between the controller and the plant: limits, control rate, delay, motor lag.
+
+A command of quadrotor j is a row of :data:`twinlift.layout.CMD_SIZE` slots: the commanded
+thrust vector ``u_j`` after the tilt limit, the thrust magnitude ``f_j`` after its limits, and
+either the unit thrust direction (point-mass quadrotors) or the body moment ``M_j`` after its
+limits (the attitude layer), with bit flags of the limits that were active. The path of a
+command (``docs/vehicle.md``):
+
+1. **limits** when the controller issues it (:func:`limit_tilt`, :func:`issue_command`);
+2. **control rate**: the controller runs every ``V_RATE_STEPS``-th sample, the latest issued
+   command is held in between;
+3. **delay**: the command applied at sample k is the one issued at sample ``k − d``
+   (``d = V_DELAY_STEPS``; before the first one takes effect, the first one — the vehicle starts
+   in the trim it was commanded);
+4. **motor lag** ``τ ẏ = c − y`` on ``f_j`` (and ``M_j``) with the command piecewise constant
+   over a step, solved exactly: ``y_{k+1} = c_k + (y_k − c_k) α``, ``α = e^{−h/τ}``; the value
+   applied over step k is the mean of ``y(t)`` over it, ``c_k + (y_k − c_k) β`` with
+   ``β = (τ/h)(1 − α)``, so each step delivers exactly the impulse of the continuous lag
+   (:func:`apply_vehicle`; with τ = 0 the command itself).
+
+Limits hold exactly on what is applied: the lag's output is a convex combination of limited
+values. Every part here works on the workspace in place and allocates nothing (the loop runs
+without NRT).
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from twinlift.engine.structs import PART
+from twinlift.geometry import column, norm, scale, store, vec
+from twinlift.layout import (
+    CMD_AUX,
+    CMD_F,
+    CMD_SATURATED,
+    CMD_SIZE,
+    CMD_U,
+    V_ALPHA,
+    V_DELAY_STEPS,
+    V_F_MAX,
+    V_F_MIN,
+    V_LAG_MEAN,
+    V_M_MAX,
+    V_RATE_STEPS,
+    V_TILT_COS,
+    V_TILT_SIN,
+)
+
+#: bit flags of CMD_SATURATED
+LIMIT_THRUST, LIMIT_TILT, LIMIT_MOMENT = 1, 2, 4
+
+
+@njit(**PART)
+def control_instant(vehicle, act_count):
+    """Whether the controller runs at this sample (every ``V_RATE_STEPS``-th one)."""
+    return act_count[0] % int(vehicle[V_RATE_STEPS]) == 0
+
+
+@njit(**PART)
+def limit_tilt(u, vehicle):
+    """``(u', limited)``: ``u`` (3-tuple, N) turned towards e3 in its vertical plane until its
+    angle from e3 is at most the limit (``|u'| = |u|``); unchanged within the limit."""
+    c_max = vehicle[V_TILT_COS]
+    if c_max <= -1.0:
+        return u, False
+    size = norm(u)
+    horizontal = math.sqrt(u[0] * u[0] + u[1] * u[1])
+    # within the cone: angle(u, e3) <= θ_max  <=>  u_z >= |u| cos θ_max
+    if u[2] >= size * c_max:
+        return u, False
+    s_max = vehicle[V_TILT_SIN]
+    if horizontal > 0.0:
+        k = size * s_max / horizontal
+        return (k * u[0], k * u[1], size * c_max), True
+    return (0.0, 0.0, size), True  # straight down: no vertical plane of its own; |u| e3
+
+
+@njit(**PART)
+def _clip(value, low, high):
+    """``(clipped value, whether it was clipped)``."""
+    if value > high:
+        return high, True
+    if value < low:
+        return low, True
+    return value, False
+
+
+@njit(**PART)
+def issue_command(vehicle, attitude_on, u, f, M, row):
+    """A quadrotor's command into ``row`` (CMD_SIZE,): ``u`` (already tilt-limited) and,
+    with the attitude layer, the attitude controller's thrust ``f`` and moment ``M``; limits
+    of f and M applied, their flags or-ed into ``row[CMD_SATURATED]`` (which holds the tilt
+    flag on entry)."""
+    flags = int(row[CMD_SATURATED])
+    store(row, CMD_U, u)
+    thrust = f if attitude_on else norm(u)
+    thrust, clipped = _clip(thrust, vehicle[V_F_MIN], vehicle[V_F_MAX])
+    if clipped:
+        flags |= LIMIT_THRUST
+    row[CMD_F] = thrust
+    if attitude_on:
+        for c in range(3):
+            limit = vehicle[V_M_MAX + c]
+            value, clipped = _clip(M[c], -limit, limit)
+            if clipped:
+                flags |= LIMIT_MOMENT
+            row[CMD_AUX + c] = value
+    else:
+        size = norm(u)
+        direction = scale(1.0 / size, u) if size > 0.0 else (0.0, 0.0, 1.0)
+        store(row, CMD_AUX, direction)
+    row[CMD_SATURATED] = flags
+
+
+@njit(**PART)
+def _copy_row(src, dst):
+    for c in range(CMD_SIZE):
+        dst[c] = src[c]
+
+
+@njit(**PART)
+def apply_vehicle(model, ws):
+    """The applied forces ``ws.forces`` (2, 3) N and moments ``ws.moments`` (2, 3) N m of this
+    sample from the latest issued commands ``ws.act_state[0]``: through the delay ring
+    ``ws.act_queue`` and the motor lag ``ws.act_state[2]``; then one sample on."""
+    vehicle = model.vehicle
+    k = ws.act_count[0]
+    queue = ws.act_queue
+    latest = ws.act_state[0]
+    first = ws.act_state[1]
+    lag = ws.act_state[2]
+    n_queue = queue.shape[0]
+    delay = int(vehicle[V_DELAY_STEPS])
+    alpha = vehicle[V_ALPHA]
+    mean = vehicle[V_LAG_MEAN]
+    slot = k % n_queue
+    for j in range(2):
+        if k == 0:
+            _copy_row(latest[j], first[j])
+        _copy_row(latest[j], queue[slot, j])
+        effective = queue[(k - delay) % n_queue, j] if k >= delay else first[j]
+        top = CMD_AUX + 3 if model.attitude_on else CMD_AUX
+        if k == 0:
+            for c in range(CMD_F, top):
+                lag[j, c] = effective[c]
+        lag[j, CMD_SATURATED] = effective[CMD_SATURATED]
+        # over the step: the mean of the exact response y(t) (the impulse of the lag, exactly)
+        thrust = effective[CMD_F] + (lag[j, CMD_F] - effective[CMD_F]) * mean
+        if model.attitude_on:
+            store(ws.forces[j], 0, scale(thrust, column(ws.R[j], 2)))
+            for c in range(3):
+                i = CMD_AUX + c
+                ws.moments[j, c] = effective[i] + (lag[j, i] - effective[i]) * mean
+        else:
+            store(ws.forces[j], 0, scale(thrust, vec(effective, CMD_AUX)))
+        for c in range(CMD_F, top):  # y at the next sample: one exact step of τ ẏ = c − y
+            lag[j, c] = effective[c] + (lag[j, c] - effective[c]) * alpha
+    ws.act_count[0] = k + 1
+
+
+@njit(**PART)
+def held_thrusts(ws):
+    """The latest issued thrust vectors ``(u_1, u_2)`` (3-tuples, N)."""
+    latest = ws.act_state[0]
+    return vec(latest[0], CMD_U), vec(latest[1], CMD_U)
