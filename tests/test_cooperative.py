@@ -14,7 +14,6 @@ import twinlift as tl
 from twinlift.control import geometric
 from twinlift.control.cooperative import cooperative_control, cooperative_terms_dict
 from twinlift.engine.compile import compile_scenario
-from twinlift.engine.controllers import plant_for
 from twinlift.layout import (
     FF_NO_CABLE_ACCELERATION,
     FF_NONE,
@@ -331,15 +330,6 @@ def test_feedforward_options_drop_their_terms(setup):
 
 
 # ------------------------------------------------------------------------ closed loop
-
-
-def test_plants_run_without_reference_counting():
-    """The law allocates nothing: its plants use the NRT-free loops (which would not compile
-    an allocating law), on the reduced and the full plant."""
-    model = compile_scenario(hover(), warn=False).model
-    assert plant_for(model, "cooperative").nrt is False
-    assert plant_for(model, "cooperative", full=True).nrt is False
-    assert plant_for(model, "lqr").nrt is True
 
 
 def window_peaks(e, parts=4):

@@ -250,3 +250,17 @@ def test_a_batch_with_a_vehicle_equals_simulate_of_each_sample():
         s = tl.simulate(one, progress=False).summary()
         assert table.iloc[row]["final.e_x"] == s["final"]["e_x"]
         assert table.iloc[row]["max.e_qr"] == s["max"]["e_qr"]
+
+
+def test_plant_and_mujoco_refuse_a_vehicle_and_the_controller_ignores_it():
+    sc = _full(duration=0.1, thrust_max=20.0)
+    with pytest.raises(tl.ScenarioError, match="vehicle"):
+        tl.Plant.from_scenario(sc)
+    pytest.importorskip("mujoco")
+    with pytest.raises(tl.ScenarioError, match="vehicle"):
+        tl.simulate(sc, engine="mujoco")
+    ideal = tl.Controller.from_scenario(_full(duration=0.1))
+    limited = tl.Controller.from_scenario(sc)
+    x = tl.Plant.from_scenario(_full(duration=0.1)).initial_state()
+    assert limited.size == ideal.size == 48
+    np.testing.assert_array_equal(limited.step(0.0, x).u, ideal.step(0.0, x).u)

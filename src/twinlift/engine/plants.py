@@ -114,7 +114,6 @@ from twinlift.models.reduced import (
     solve_tensions_disturbed,
 )
 
-
 #: the control law the plants call (``twinlift.engine.controllers`` binds others in copies)
 controller_law = geometric_control
 

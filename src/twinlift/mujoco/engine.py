@@ -419,7 +419,7 @@ class _Loop:
         """Sample k into the series (the layout of ``engine.record.record_series``)."""
 
         (states, plant_states, inputs, applied, tensions, errors, cables, attitudes, body_rates,
-         attitude_errors) = self.out
+         attitude_errors, _) = self.out
         X = self.X
         measure(self.measure_model, X, self.xm, self.cables)
         states[k] = self.xm
@@ -458,7 +458,7 @@ def _result(sc, prep, out, n_samples, status, carry, events):
     n_events = int(carry[C_N_EVENTS])
     decoded = decode_events(*events, n_events, prep.options.dt)
     (states, plant_states, inputs, applied, tensions, errors, cables, attitudes, body_rates,
-     attitude_errors) = out
+     attitude_errors, _) = out
     attitude = prep.model.attitude_on
     s = slice(0, n_samples)
     return Result(

@@ -90,6 +90,10 @@ def check_supported(sc) -> None:
         raise ScenarioError(f"model = {sc.model!r}: engine = 'mujoco' simulates elastic cables "
                             "(spatial tendons); allowed: 'elastic' (set model = \"elastic\" and "
                             "the [cable] table)", field="model")
+    if sc.vehicle.active:
+        raise ScenarioError("vehicle: engine = 'mujoco' flies the ideal vehicle only (no limits, "
+                            "rate, delay or lag yet); remove [vehicle] or use engine = 'native'",
+                            field="vehicle")
 
 
 def _f(x: float) -> str:
