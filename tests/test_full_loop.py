@@ -58,6 +58,7 @@ from twinlift.layout import (
     Q_R,
     STATE_SIZE,
     V_R,
+    VEH_SIZE,
     W_1,
     W_2,
     W_R,
@@ -328,7 +329,7 @@ def test_power_balance_of_plant_rhs(seed, model, case):
         dist = rng.normal(scale=2.0, size=(4, 3))
     dX = np.empty(FULL_SIZE)
     plant_rhs(Model(model, True, False, params, params, np.ones(8), 0, k, c, np.zeros(8), J_Q,
-                    np.zeros(0)), X, forces, moments, dist, dX)
+                    np.zeros(0), np.zeros(VEH_SIZE)), X, forces, moments, dist, dX)
     dE, damping, v_Q = _power_terms(model, X, dX, params, k, c, J_Q)
     if model == MODEL_REDUCED:
         damping = 0.0  # inextensible cables: no damping work

@@ -311,7 +311,7 @@ def test_hover_stays_put_over_a_long_open_loop_run(method):
     no_disturbance = np.zeros((3, 4, 3))
     ws = new_workspace(L.STATE_SIZE, np.zeros((0, L.STATE_SIZE)))
     model = Model(L.MODEL_REDUCED, False, False, p, p, gains, L.FF_EXACT, 0.0, 0.0,
-                  np.zeros(L.ATT_SIZE), np.eye(3), np.zeros(0))
+                  np.zeros(L.ATT_SIZE), np.eye(3), np.zeros(0), np.zeros(L.VEH_SIZE))
     opts = Options(method, 0.002, 10_000, 0.0, np.inf, 0.0)
     sig = shared_signals(ref, qd, no_disturbance, 1)
     x = x0.copy()
