@@ -18,7 +18,7 @@ demo: $(STAMP)
 	$(BIN)/twinlift reproduce --out out/reproduce
 
 test: $(STAMP)
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q --durations=25
 
 # `make test` while two busy loops occupy two cores, STRESS_RUNS times in a row (stops at the
 # first failure). The loops are killed by pid on every exit (success, failure, Ctrl-C); the exit
