@@ -114,6 +114,19 @@ def random_state(rng, max_cable_angle=CABLE_ANGLE, x_near=None, q_near=None):
     return x
 
 
+def near_hover_state(rng, spread):
+    """A reduced state (24,) near hover: the rod along y, cables down, every slot perturbed by
+    normal noise of scale ``spread``; unit q's, tangent ω's."""
+    x = rng.normal(size=L.STATE_SIZE) * spread
+    for iq, iw, q0 in ((L.Q_R, L.W_R, (0, 1, 0)), (L.Q_1, L.W_1, (0, 0, -1)),
+                       (L.Q_2, L.W_2, (0, 0, -1))):
+        q = np.array(q0, float) + rng.normal(size=3) * spread
+        q /= np.linalg.norm(q)
+        x[iq:iq + 3] = q
+        x[iw:iw + 3] -= (x[iw:iw + 3] @ q) * q
+    return x
+
+
 def sample(reference, t):
     """``(xd, qd)``, each (5, 3), at one time ``t``."""
     xd, qd = sample_reference(reference, np.array([float(t)]))

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 import twinlift as tl
+from conftest import near_hover_state
 from twinlift.control import geometric
 from twinlift.control.decoupled import decoupled_control
 from twinlift.control.lqr import (
@@ -43,17 +44,6 @@ def run(sc):
         return tl.simulate(sc)
 
 
-def random_state(rng, spread=0.3) -> np.ndarray:
-    """A reduced state near hover: unit q's, tangent ω's."""
-    x = rng.normal(size=STATE_SIZE) * spread
-    for iq, iw, q0 in ((Q_R, W_R, (0, 1, 0)), (Q_1, W_1, (0, 0, -1)), (Q_2, W_2, (0, 0, -1))):
-        q = np.array(q0, float) + rng.normal(size=3) * spread
-        q /= np.linalg.norm(q)
-        x[iq:iq + 3] = q
-        x[iw:iw + 3] -= (x[iw:iw + 3] @ q) * q
-    return x
-
-
 def setpoint_rows(position=(0.0, 0.0, 0.0), direction=(0.0, 1.0, 0.0)):
     xd = np.zeros((5, 3))
     qd = np.zeros((5, 3))
@@ -81,7 +71,7 @@ def test_decoupled_is_a_slot_pd_at_random_states():
     m_Q, m_r, L_r, L_c, g = p[0], p[1], p[2], p[3], p[5]
     k_x, k_v = prep.model.gains[0], prep.model.gains[1]
     for _ in range(20):
-        x = random_state(rng)
+        x = near_hover_state(rng, 0.3)
         xd = rng.normal(size=(5, 3))
         qd = rng.normal(size=(5, 3))
         qd[0] /= np.linalg.norm(qd[0])

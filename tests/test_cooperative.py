@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 import twinlift as tl
+from conftest import near_hover_state
 from twinlift.control import geometric
 from twinlift.control.cooperative import cooperative_control, cooperative_terms_dict
 from twinlift.engine.compile import compile_scenario
@@ -56,16 +57,6 @@ def setup():
                                               "params.L_c": 0.8, "params.J_r_rule": "uniform"})
     model = compile_scenario(sc, warn=False).model
     return model, np.random.default_rng(11)
-
-
-def random_state(rng, spread=0.4) -> np.ndarray:
-    x = rng.normal(size=STATE_SIZE) * spread
-    for iq, iw, q0 in ((Q_R, W_R, (0, 1, 0)), (Q_1, W_1, (0, 0, -1)), (Q_2, W_2, (0, 0, -1))):
-        q = np.array(q0, float) + rng.normal(size=3) * spread
-        q /= np.linalg.norm(q)
-        x[iq:iq + 3] = q
-        x[iw:iw + 3] -= (x[iw:iw + 3] @ q) * q
-    return x
 
 
 def random_reference(rng):
@@ -152,7 +143,7 @@ def test_distribution_is_the_minimum_norm_solution_of_the_wrench(setup):
     model, rng = setup
     L_r = model.p_ctrl[2]
     for _ in range(25):
-        x = random_state(rng)
+        x = near_hover_state(rng, 0.4)
         xd, qd = random_reference(rng)
         t = terms(model, x, xd, qd)
         q = x[Q_R:Q_R + 3]
@@ -174,7 +165,7 @@ def test_rod_loop_commands_lees_s2_law(setup):
     −k_qr e_qr − k_ωr e_ωr − (q_r·ω̃_r) q̇_r − hat(q_r)² ω̃_r', and F_d the load PD."""
     model, rng = setup
     for _ in range(10):
-        x = random_state(rng)
+        x = near_hover_state(rng, 0.4)
         xd, qd = random_reference(rng)
         t = terms(model, x, xd, qd)
         u1, u2 = numpy_law(model, x, xd, qd)
@@ -190,7 +181,7 @@ def test_its_distribution_is_goodman_colombos_mu_tilde(setup):
     distribution, q̃_j = q_jd, and S = F_d: the two designs differ in the cable loop only."""
     model, rng = setup
     for _ in range(25):
-        x = random_state(rng)
+        x = near_hover_state(rng, 0.4)
         xd, qd = random_reference(rng)
         t = terms(model, x, xd, qd)
         g = geometric.control_terms_dict(x, xd, qd, model.p_ctrl, model.gains)
@@ -233,7 +224,7 @@ def test_cable_errors_vanish_on_the_desired_cable_state(setup):
     gives |e_qj| = sin(angle to q_jd)."""
     model, rng = setup
     for _ in range(10):
-        x = random_state(rng)
+        x = near_hover_state(rng, 0.4)
         xd, qd = random_reference(rng)
         t = terms(model, x, xd, qd)
         for j, iq, iw in ((1, Q_1, W_1), (2, Q_2, W_2)):
@@ -263,7 +254,7 @@ def test_plant_realises_the_commanded_wrench_when_the_cables_point_as_desired(se
     m_r, g = p[1], p[5]
     dx = np.empty(STATE_SIZE)
     for _ in range(25):
-        x = random_state(rng)
+        x = near_hover_state(rng, 0.4)
         xd, qd = random_reference(rng)
         t = terms(model, x, xd, qd)
         for j, iq, iw in ((1, Q_1, W_1), (2, Q_2, W_2)):
@@ -315,7 +306,7 @@ def test_reference_feedforward_is_the_rate_of_the_desired_cable_direction(setup)
 
 def test_feedforward_options_drop_their_terms(setup):
     model, rng = setup
-    x = random_state(rng)
+    x = near_hover_state(rng, 0.4)
     xd, qd = random_reference(rng)
     exact = terms(model, x, xd, qd)
     no_acc = terms(model, x, xd, qd, FF_NO_CABLE_ACCELERATION)
@@ -448,7 +439,7 @@ def test_batch_and_controller_run_the_law():
         ctrl = tl.Controller.from_scenario(paper)
     model = compile_scenario(paper, warn=False).model
     rng = np.random.default_rng(5)
-    x = random_state(rng)
+    x = near_hover_state(rng, 0.4)
     xd, qd = random_reference(rng)
     command = ctrl.evaluate(0.3, x, reference=np.stack([xd, qd]))
     u_1, u_2, n_1, n_2 = cooperative_control(model, x, xd, qd, np.zeros(8), False)

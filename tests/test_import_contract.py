@@ -19,7 +19,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 LINT = Path(sys.executable).with_name("lint-imports")
 #: the most ignored imports the contract may carry; lower it when a step removes one
-MAX_IGNORED = 1
+MAX_IGNORED = 0
 
 
 def _lint(src: Path) -> subprocess.CompletedProcess:

@@ -35,7 +35,7 @@ _LAZY: dict[str, str] = {
     "StepSizeWarning": "twinlift.errors",
     "TwinliftWarning": "twinlift.errors",
     "Event": "twinlift.events",
-    "load_result": "twinlift.io",
+    "load_result": "twinlift.result",
     "ConstantAttitude": "twinlift.reference",
     "LissajousPosition": "twinlift.reference",
     "Reference": "twinlift.reference",

@@ -59,7 +59,7 @@ def export_csv(result_or_path: Any, out_dir: str | Path) -> list[Path]:
     Returns the paths written. A missing or invalid archive raises ``twinlift.ScenarioError``.
     """
     if isinstance(result_or_path, str | Path):
-        from twinlift.io import load_result
+        from twinlift.result import load_result
 
         result = load_result(result_or_path)
     else:

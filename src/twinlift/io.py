@@ -17,11 +17,12 @@ Layout (readable with plain ``h5py``; see ``docs/archive.md``)::
 Only for some models (absent otherwise):
 
     /plant_state     (n, 24)      elastic model: the plant state (layout E_* of twinlift.layout)
-    /applied_forces  (n, 2, 3) N  attitude layer: f_j R_j e3, the forces actually applied
+    /applied_forces  (n, 2, 3) N  attitude layer or vehicle: the forces actually applied
     /cables          (n, 2, 2)    elastic model: cable length l_j (m) and rate l_dot_j (m/s)
     /attitudes       (n, 2, 3, 3) attitude layer: R_j (body to inertial)
     /body_rates      (n, 2, 3)    rad/s, Omega_j in the body frame
     /attitude_errors (n, 2, 2)    |e_Rj| (1) and |e_Omegaj| (rad/s)
+    /limits          (n, 2)       vehicle: bit flags of the active limits (1 thrust, 2 tilt, 4 moment)
 """
 
 from __future__ import annotations
@@ -112,10 +113,11 @@ def save_result(result, path: str | Path) -> Path:
     return path
 
 
-def load_result(path: str | Path):
-    """Read an archive written by :meth:`Result.save` back into a :class:`twinlift.Result`."""
+def read_archive(path: str | Path) -> dict:
+    """The fields of the :class:`twinlift.Result` an archive written by :meth:`Result.save`
+    holds, as keyword arguments (:func:`twinlift.load_result` builds the Result from them; this
+    module stays below ``twinlift.result``, so the two do not import each other)."""
     from twinlift.errors import ScenarioError
-    from twinlift.result import Result
     from twinlift.scenario import scenario_from_toml
 
     path = Path(path)
@@ -137,7 +139,7 @@ def load_result(path: str | Path):
             Event(_text(row["kind"]), float(row["time"]), int(row["step"]), int(row["index"]),
                   float(row["value"]), bool(row["fatal"]), _text(row["message"]))
             for row in f["events"][()])
-        return Result(
+        return dict(
             scenario=scenario, t=f["t"][()], state=state, inputs=f["inputs"][()],
             tensions=f["tensions"][()], error_array=errors,
             reference_array=np.stack([f["reference"]["x_d"][()], f["reference"]["q_r_d"][()]],

@@ -187,11 +187,18 @@ class Result:
 
     # ------------------------------------------------------------------ persistence
     def save(self, path: str | Path) -> Path:
-        """Write the run to HDF5 (layout in ``docs/archive.md``); see :func:`twinlift.load_result`."""
-        from twinlift.io import save_result
+        """Write the run to HDF5 (layout in ``docs/archive.md``); see :func:`load_result`."""
+        from twinlift.io import save_result  # h5py only when a run is saved
 
         return save_result(self, path)
 
     def __repr__(self) -> str:
         return (f"Result(scenario={self.scenario.name!r}, status={self.status!r}, "
                 f"samples={self.t.size}, events={len(self.events)})")
+
+
+def load_result(path: str | Path) -> Result:
+    """Read an archive written by :meth:`Result.save` back into a :class:`Result`."""
+    from twinlift.io import read_archive
+
+    return Result(**read_archive(path))

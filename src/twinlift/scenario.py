@@ -299,9 +299,10 @@ class VehicleOptions(Frozen):
         out[V_ON] = 1.0 if self.active else 0.0
         out[V_F_MIN] = self.thrust_min
         out[V_F_MAX] = np.inf if self.thrust_max is None else self.thrust_max
-        tilt = np.pi if self.max_tilt is None else self.max_tilt
-        out[V_TILT_COS] = -1.0 if self.max_tilt is None else math.cos(tilt)
-        out[V_TILT_SIN] = 0.0 if self.max_tilt is None else math.sin(tilt)
+        if self.max_tilt is None:  # cos = -1: every direction is within the "limit"
+            out[V_TILT_COS], out[V_TILT_SIN] = -1.0, 0.0
+        else:
+            out[V_TILT_COS], out[V_TILT_SIN] = math.cos(self.max_tilt), math.sin(self.max_tilt)
         out[V_M_MAX:V_M_MAX + 3] = np.inf if self.moment_max is None else self.moment_max
         tau = self.motor_time_constant
         out[V_ALPHA] = math.exp(-dt / tau) if tau > 0.0 else 0.0

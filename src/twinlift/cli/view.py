@@ -65,7 +65,7 @@ def _size(path: Path) -> str:
 
 def cmd_view(args) -> int:
     """Run ``twinlift view``; returns the exit code."""
-    from twinlift.io import load_result
+    from twinlift.result import load_result
     from twinlift.viz.animate import FfmpegMissingError, frame_indices, write_gif, write_mp4
     from twinlift.viz.html import write_html
 

@@ -131,8 +131,9 @@ def _advance(model, opts, sig, X, k, i_ref, dist, r0, ws, sample):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _stop(events, carry, n_events, code, step, index, value):
-    """Push the fatal event and keep it in the carry; returns the new event count."""
+def stop_run(events, carry, n_events, code, step, index, value):
+    """Push the fatal event and keep it in the carry; returns the new event count (also the
+    step of engines twinlift does not own, ``twinlift.mujoco``)."""
     carry[C_FATAL_CODE] = code
     carry[C_FATAL_STEP] = step
     carry[C_FATAL_INDEX] = index
@@ -142,8 +143,9 @@ def _stop(events, carry, n_events, code, step, index, value):
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _transition(events, carry, n_events, slot, k, j, T, tension_only):
-    """Slack / taut (tension-only) or negative / positive tension events of cable j."""
+def cable_transition(events, carry, n_events, slot, k, j, T, tension_only):
+    """Slack / taut (tension-only) or negative / positive tension events of cable j; returns
+    the new event count (``carry[slot]`` holds the cable's state)."""
     now = is_slack(T, tension_only)
     if now == (carry[slot] != 0.0):
         return n_events
@@ -178,27 +180,27 @@ def _run_loop(model, opts, sig, X, k_start, k_stop, ws, out, carry, events):
             sample.n_1, sample.n_2, sample.problem, sample.index, sample.value, ws.forces,
             ws.moments, sample.T_1, sample.T_2, ws.err, opts.min_cable_force, model.attitude_on)
         if code != 0:
-            n_events = _stop(events, carry, n_events, code, k, index, value)
+            n_events = stop_run(events, carry, n_events, code, k, index, value)
             status = STATUS_STOPPED
             break
         recorder(out, k, model, X, sample, ws)
         k_next = k + 1
-        n_events = _transition(events, carry, n_events, C_SLACK_1, k, 1, sample.T_1,
+        n_events = cable_transition(events, carry, n_events, C_SLACK_1, k, 1, sample.T_1,
                                model.tension_only)
-        n_events = _transition(events, carry, n_events, C_SLACK_2, k, 2, sample.T_2,
+        n_events = cable_transition(events, carry, n_events, C_SLACK_2, k, 2, sample.T_2,
                                model.tension_only)
         gap = plant_separation(model, X, ws) if opts.min_separation > 0.0 else np.inf
         code, index, value = fault_after_record(ws.err, opts.divergence_limit,
                                                 opts.min_separation, gap)
         if code != 0:
-            n_events = _stop(events, carry, n_events, code, k, index, value)
+            n_events = stop_run(events, carry, n_events, code, k, index, value)
             status = STATUS_STOPPED
             break
         if k == n_steps:
             break
         plant_advance(model, opts, sig, X, k, i_ref, dist, r0, ws, sample)
         if not all_finite(ws.X_next):
-            n_events = _stop(events, carry, n_events, EV_NON_FINITE, k + 1, 0, np.nan)
+            n_events = stop_run(events, carry, n_events, EV_NON_FINITE, k + 1, 0, np.nan)
             status = STATUS_STOPPED
             break
         for n in range(X.size):

@@ -78,8 +78,18 @@ def run_series(sc, prep: Compiled, progress: bool | None, *,
 
     n_samples, status_code = driver.run_in_chunks(run_chunk, n, progress, sc.name) if n else \
         (0, 0)
+    return series_result(sc, prep, out, n_samples, STATUS_NAMES[status_code], carry, events)
+
+
+def series_result(sc, prep: Compiled, out: tuple, n_samples: int, status: str,
+                  carry: np.ndarray, events: tuple) -> Result:
+    """The :class:`twinlift.Result` of the first ``n_samples`` rows of the recorder's series
+    ``out`` (:func:`series_arrays`), with the events of ``carry``/``events`` and ``status``
+    (``"completed"``, ``"stopped"``, ``"interrupted"``); any engine that fills the series
+    (the native loop, ``twinlift.mujoco``) returns its run through it."""
+    model = prep.model
     n_events = int(carry[C_N_EVENTS])
-    decoded = decode_events(*events, n_events, opts.dt)
+    decoded = decode_events(*events, n_events, prep.options.dt)
     (states, plant_states, inputs, applied, tensions, errors, cables, attitudes, body_rates,
      attitude_errors, limits) = out
     elastic = model.plant == MODEL_ELASTIC
@@ -94,7 +104,7 @@ def run_series(sc, prep: Compiled, progress: bool | None, *,
         error_array=errors[:n_samples],
         reference_array=prep.reference_at_samples(n_samples),
         events=decoded,
-        status=STATUS_NAMES[status_code],
+        status=status,
         events_dropped=n_events - len(decoded),
         plant_state=plant_states[:n_samples] if elastic else None,
         applied_forces=applied[:n_samples] if attitude or vehicle else None,

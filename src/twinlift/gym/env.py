@@ -110,6 +110,13 @@ def _named(values, defaults: dict[str, float], field: str) -> np.ndarray:
     return np.array(list(out.values()), dtype=float)
 
 
+def check_render_mode(render_mode) -> None:
+    """Nothing renders: any ``render_mode`` but None is a ScenarioError naming the field."""
+    if render_mode is not None:
+        raise ScenarioError(f"render_mode = {render_mode!r}: no render modes; allowed: None",
+                            field="render_mode")
+
+
 class Setup:
     """What both environments compile from a scenario and the options (``docs/gym.md``).
 
@@ -209,9 +216,7 @@ class TwinLiftEnv(gymnasium.Env):
         from twinlift.controller import Controller
         from twinlift.plant import Plant
 
-        if render_mode is not None:
-            raise ScenarioError(f"render_mode = {render_mode!r}: no render modes; allowed: None",
-                                field="render_mode")
+        check_render_mode(render_mode)
         self.setup = Setup(scenario, action=action, action_limit=action_limit,
                            perturbation=perturbation, reward_weights=reward_weights,
                            termination_penalty=termination_penalty,

@@ -24,6 +24,7 @@ from twinlift.gym.env import (
     DEFAULT_TERMINATION_PENALTY,
     KEY_MASK,
     Setup,
+    check_render_mode,
     draw_key,
 )
 from twinlift.layout import STATE_SIZE
@@ -59,9 +60,7 @@ class TwinLiftVectorEnv(VectorEnv):
                 or num_envs < 1:
             raise ScenarioError(f"num_envs = {num_envs!r}: must be a positive integer",
                                 field="num_envs")
-        if render_mode is not None:
-            raise ScenarioError(f"render_mode = {render_mode!r}: no render modes; allowed: None",
-                                field="render_mode")
+        check_render_mode(render_mode)
         # OpenMP threads that spin at the end of every parallel region cost 10x on a busy
         # machine for calls this short (benchmarks/bench_gym.py); an explicit setting wins, and
         # it takes effect only if Numba has not started its threads yet (docs/gym.md)

@@ -33,38 +33,27 @@ from twinlift.control.attitude import attitude_errors, desired_rates_backward
 from twinlift.controller import Controller
 from twinlift.engine import driver
 from twinlift.engine.compile import compile_scenario
+from twinlift.engine.loop import cable_transition, stop_run
 from twinlift.engine.plants import measure
 from twinlift.engine.record import (
-    C_FATAL_CODE,
-    C_FATAL_INDEX,
-    C_FATAL_STEP,
-    C_FATAL_VALUE,
-    C_FIRST_NEGATIVE,
     C_N_EVENTS,
-    C_N_NEGATIVE,
     C_SLACK_1,
     C_SLACK_2,
     new_carry,
 )
-from twinlift.engine.series import initial_plant_state, series_arrays
+from twinlift.engine.series import initial_plant_state, series_arrays, series_result
 from twinlift.errors import ScenarioError
 from twinlift.events import (
-    EV_CABLE_SLACK,
-    EV_CABLE_TAUT,
     EV_HEADING_SINGULAR,
     EV_NON_FINITE,
-    EV_TENSION_NEGATIVE,
-    EV_TENSION_RESTORED,
     EV_THRUST_SINGULAR,
     STATUS_COMPLETED,
     STATUS_NAMES,
     STATUS_STOPPED,
-    decode_events,
     new_event_arrays,
-    push_event,
 )
 from twinlift.geometry import norm, vec
-from twinlift.guards import fault_after_record, fault_before_record, is_slack
+from twinlift.guards import fault_after_record, fault_before_record
 from twinlift.layout import ERROR_NAMES, F_R_1, INT_RK4
 from twinlift.mujoco.model import StateMap, check_supported, model_xml, require_mujoco
 from twinlift.result import Result
@@ -317,7 +306,7 @@ def simulate_mujoco(sc, progress: bool | None = None) -> Result:
         if loop.callback is not None:
             mujoco.set_mjcb_control(previous)
     # every recorded sample is kept, also those of a chunk that Ctrl-C cut short
-    return _result(sc, prep, out, loop.recorded, STATUS_NAMES[status], carry, events)
+    return series_result(sc, prep, out, loop.recorded, STATUS_NAMES[status], carry, events)
 
 
 class _Loop:
@@ -353,33 +342,16 @@ class _Loop:
         return self.recorded, STATUS_COMPLETED
 
     def _stop(self, code: int, step: int, index: int, value: float) -> None:
-
+        """The fatal event, into the events and the carry (the native loop's own part)."""
         carry = self.carry
-        carry[C_FATAL_CODE], carry[C_FATAL_STEP] = code, step
-        carry[C_FATAL_INDEX], carry[C_FATAL_VALUE] = index, value
-        self._push(code, step, index, value)
-
-    def _push(self, code: int, step: int, index: int, value: float) -> None:
-
-        self.carry[C_N_EVENTS] = push_event(*self.events, np.int64(self.carry[C_N_EVENTS]),
-                                            code, step, index, value)
+        carry[C_N_EVENTS] = stop_run(self.events, carry, np.int64(carry[C_N_EVENTS]), code, step,
+                                     index, value)
 
     def _transition(self, slot: int, k: int, j: int, T: float) -> None:
-        """Slack / taut (tension-only) or negative / positive tension events of cable j."""
-
-        tension_only = self.model.tension_only
-        now = bool(is_slack(T, tension_only))
+        """Slack / taut or negative / positive tension events of cable j (the native loop's)."""
         carry = self.carry
-        if now == (carry[slot] != 0.0):
-            return
-        carry[slot] = 1.0 if now else 0.0
-        if now:
-            carry[C_N_NEGATIVE] += 1.0
-            if carry[C_FIRST_NEGATIVE] < 0.0:
-                carry[C_FIRST_NEGATIVE] = k
-        on, off = (EV_CABLE_SLACK, EV_CABLE_TAUT) if tension_only else \
-            (EV_TENSION_NEGATIVE, EV_TENSION_RESTORED)
-        self._push(on if now else off, k, j, T)
+        carry[C_N_EVENTS] = cable_transition(self.events, carry, np.int64(carry[C_N_EVENTS]),
+                                             slot, k, j, T, self.model.tension_only)
 
     def _sample(self, k: int) -> bool:
         """Evaluate, guard and record sample k; False when a fatal event stops the run."""
@@ -450,23 +422,3 @@ class _Loop:
             self._stop(EV_NON_FINITE, k + 1, 0, np.nan)
             return False
         return True
-
-
-def _result(sc, prep, out, n_samples, status, carry, events):
-    """The :class:`twinlift.Result` of the recorded samples (as ``engine.series.run_series``)."""
-
-    n_events = int(carry[C_N_EVENTS])
-    decoded = decode_events(*events, n_events, prep.options.dt)
-    (states, plant_states, inputs, applied, tensions, errors, cables, attitudes, body_rates,
-     attitude_errors, _) = out
-    attitude = prep.model.attitude_on
-    s = slice(0, n_samples)
-    return Result(
-        scenario=sc, t=prep.t[s], state=states[s], inputs=inputs[s], tensions=tensions[s],
-        error_array=errors[s], reference_array=prep.reference_at_samples(n_samples),
-        events=decoded, status=status, events_dropped=n_events - len(decoded),
-        plant_state=plant_states[s], applied_forces=applied[s] if attitude else None,
-        cables=cables[s], attitudes=attitudes[s] if attitude else None,
-        body_rates=body_rates[s] if attitude else None,
-        attitude_errors=attitude_errors[s] if attitude else None)
-
