@@ -148,11 +148,13 @@ def _hover_thrust(model, x, xd, qd, err, with_errors):
     return (0.0, 0.0, up), (0.0, 0.0, up), 1.0, 1.0
 
 
-@pytest.mark.parametrize("preset, duration", [("paper", 0.5), ("paper-full", 0.2)])
-def test_a_control_law_plugs_into_every_plant(monkeypatch, preset, duration):
+@pytest.mark.parametrize("preset, duration, same_bits", [("paper", 0.5, True),
+                                                         ("paper-full", 0.2, False)])
+def test_a_control_law_plugs_into_every_plant(monkeypatch, preset, duration, same_bits):
     """A law registered in engine.controllers runs through the same loop (bound copies of the
-    plant): the geometric law under another name gives the same bits; a hover law gives its
-    own thrust at every sample."""
+    plant): the geometric law under another name gives the same bits (checked on the reduced
+    plant: each full-plant copy costs ~45 s of cold compile, and the copies differ only in the
+    bound law); a hover law gives its own thrust at every sample, on both plants."""
     import dataclasses
 
     from twinlift.engine import controllers
@@ -165,9 +167,10 @@ def test_a_control_law_plugs_into_every_plant(monkeypatch, preset, duration):
         sc = tl.Scenario.preset(preset).replace({"solver.duration": duration})
         prep = compile_scenario(sc)
     reference = run_series(sc, prep, False)
-    same = run_series(sc, dataclasses.replace(prep, controller="same-as-geometric"), False)
-    for name in ("state", "inputs", "tensions", "error_array"):
-        assert np.array_equal(getattr(same, name), getattr(reference, name)), name
+    if same_bits:
+        same = run_series(sc, dataclasses.replace(prep, controller="same-as-geometric"), False)
+        for name in ("state", "inputs", "tensions", "error_array"):
+            assert np.array_equal(getattr(same, name), getattr(reference, name)), name
     hover = run_series(sc, dataclasses.replace(prep, controller="hover-thrust"), False)
     p = sc.controller_params.to_array()
     assert np.all(hover.inputs[:, :, 2] == (p[0] + 0.5 * p[1]) * p[5])

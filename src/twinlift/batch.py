@@ -263,6 +263,14 @@ class BatchArrays:
     sample_seed: np.ndarray  # (N,) int64
     bound: np.ndarray  # (N, 4)
 
+    def __post_init__(self):
+        # one array type per field (C-contiguous, writeable, float64 / int64): Numba compiles
+        # a kernel once per argument type, and a read-only view (a broadcast, a DataFrame's
+        # values) or an int64/uint64 seed would cost another cold compile of the whole kernel
+        for name in ("x0", "p_ctrl", "p_plant", "gains", "sample_seed", "bound"):
+            dtype = np.int64 if name == "sample_seed" else np.float64
+            object.__setattr__(self, name, np.require(getattr(self, name), dtype, ("C", "W")))
+
     def __len__(self) -> int:
         return self.x0.shape[0]
 

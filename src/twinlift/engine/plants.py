@@ -40,7 +40,7 @@ from twinlift.control.attitude import (
     desired_rates_backward,
 )
 from twinlift.control.geometric import geometric_control
-from twinlift.engine.structs import PART, Options, Plant, Sample, Workspace
+from twinlift.engine.structs import OUTLINED, PART, Options, Plant, Sample, Workspace
 from twinlift.engine.vehicle import (
     LIMIT_TILT,
     apply_vehicle,
@@ -289,7 +289,7 @@ def _attitude_command(model, X, j, u, ws):
     return f, M
 
 
-@njit(**PART)
+@njit(**OUTLINED)
 def _update_rates(model, opts, ws):
     """Desired rates Ω_jd, Ω̇_jd of this sample (backward differences of the last three desired
     attitudes, or zero), then the history moves on by one sample."""

@@ -14,6 +14,13 @@ from collections import namedtuple
 #: no arguments (the named tuples of arrays would otherwise be copied at every call, measured at
 #: ~2x the time of the whole step) while each part keeps one definition
 PART = {"cache": True, "nogil": True, "inline": "always"}
+#: Numba options of the parts that run once per sample at most and only in some runs (the
+#: vehicle, the desired-rate update): compiled out of line. Numba's IR inliner deep-copies a
+#: callee block by block, each copy with the whole variable scope, so its cost grows with
+#: blocks x variables and again with every level of nesting; inlining these into
+#: ``full_commands`` (itself inlined three times per loop) made the cold compile of one full
+#: plant loop 82 s instead of 45 s, for no run-time gain (measured: paper-full 20 s run, same time).
+OUTLINED = {"cache": True, "nogil": True}
 
 #: The static model of a run (read-only in the kernels): plant code (``MODEL_*``), attitude layer
 #: on/off, tension-only cables (elastic plant only), plant and controller parameters (6,), gains

@@ -29,7 +29,7 @@ import math
 
 from numba import njit
 
-from twinlift.engine.structs import PART
+from twinlift.engine.structs import OUTLINED, PART
 from twinlift.geometry import column, norm, scale, store, vec
 from twinlift.layout import (
     CMD_AUX,
@@ -87,7 +87,7 @@ def _clip(value, low, high):
     return value, False
 
 
-@njit(**PART)
+@njit(**OUTLINED)
 def issue_command(vehicle, attitude_on, u, f, M, row):
     """A quadrotor's command into ``row`` (CMD_SIZE,): ``u`` (already tilt-limited) and,
     with the attitude layer, the attitude controller's thrust ``f`` and moment ``M``; limits
@@ -120,7 +120,7 @@ def _copy_row(src, dst):
         dst[c] = src[c]
 
 
-@njit(**PART)
+@njit(**OUTLINED)
 def apply_vehicle(model, ws):
     """The applied forces ``ws.forces`` (2, 3) N and moments ``ws.moments`` (2, 3) N m of this
     sample from the latest issued commands ``ws.act_state[0]``: through the delay ring
