@@ -184,6 +184,61 @@ def test_rk4_stages_with_evaluate_equal_simulate():
     assert np.abs(x - res.state[-1]).max() <= 1e-12
 
 
+@pytest.mark.parametrize("name", ["paper", "paper-full"])
+def test_from_parts_is_the_scenario_controller(name):
+    """Controller.from_parts(params, gains, reference, ...) gives the same commands, bit for
+    bit, as from_scenario of the scenario with those tables (reduced; elastic + attitude)."""
+    sc = tl.Scenario.preset(name).replace({"solver.integrator": "euler"})  # Plant.step's
+    ctrl, plant = _quiet(sc)
+    parts = tl.Controller.from_parts(
+        sc.params.model_dump(), sc.gains, sc.reference.model_dump(), dt=sc.solver.dt,
+        model=sc.model, attitude=sc.attitude, cable=sc.cable,
+        controller={"feedforward": sc.controller.feedforward})
+    assert (parts.size, parts.kind, parts.plant) == (ctrl.size, ctrl.kind, ctrl.plant)
+    state = plant.initial_state()
+    for k in range(4):  # the memory too: the desired rates difference the last three steps
+        a, b = ctrl.step(k * sc.solver.dt, state), parts.step(k * sc.solver.dt, state)
+        for field in ("u", "f", "M", "R_d", "cable_force"):
+            np.testing.assert_array_equal(getattr(b, field), getattr(a, field), err_msg=field)
+        assert b.errors == a.errors
+
+
+def test_a_plant_of_an_rk4_scenario_gives_its_start_and_rhs_but_no_step():
+    """Plant.step cannot express rk4 (the controller runs at every stage); the plant of such a
+    scenario still gives initial_state and rhs, and step names the integrator."""
+    sc = tl.Scenario.preset("paper-full")
+    assert sc.solver.integrator == "rk4"
+    ctrl, plant = _quiet(sc)
+    reference = tl.Plant.from_scenario(sc, integrator="rk4-zoh")
+    x = plant.initial_state()
+    np.testing.assert_array_equal(x.to_array(), reference.initial_state().to_array())
+    command = ctrl.step(0.0, x)
+    np.testing.assert_array_equal(plant.rhs(0.0, x, command), reference.rhs(0.0, x, command))
+    assert plant.integrator is None
+    with pytest.raises(tl.ScenarioError) as info:
+        plant.step(x, command, sc.solver.dt)
+    assert info.value.field == "integrator" and "'rk4'" in str(info.value)
+
+
+def test_from_parts_names_a_bad_part():
+    sc = tl.Scenario.preset("paper")
+    cases = [
+        (lambda: tl.Controller.from_parts({**sc.params.model_dump(), "m_Q": -1.0}, sc.gains,
+                                          sc.reference, dt=0.01), "params.m_Q"),
+        (lambda: tl.Controller.from_parts(sc.params, {"k_x": 1.0}, sc.reference, dt=0.01),
+         "gains.k_v"),
+        (lambda: tl.Controller.from_parts(sc.params, sc.gains, sc.reference, dt=0.01,
+                                          kind="pid"), "controller.kind"),
+        (lambda: tl.Controller.from_parts(sc.params, sc.gains, [1, 2], dt=0.01), "reference"),
+        (lambda: tl.Controller.from_parts(sc.params, sc.gains, sc.reference, dt=-1.0),
+         "solver.dt"),
+    ]
+    for call, field in cases:
+        with pytest.raises(tl.ScenarioError) as info:
+            call()
+        assert info.value.field == field and "\n" not in str(info.value), (field, info.value)
+
+
 @pytest.mark.parametrize("make, field", [
     (lambda: tl.State.from_array(np.zeros(23)), "state"),
     (lambda: tl.State.from_array(np.zeros((48, 2))[:, 0], "full"), "state"),

@@ -29,12 +29,7 @@ from twinlift.control.attitude import desired_attitude
 from twinlift.engine.plants import full_commands
 from twinlift.engine.structs import Model, Options, Workspace
 from twinlift.errors import ScenarioError
-from twinlift.events import (
-    EV_CABLE_FORCE_SINGULAR,
-    EVENT_KINDS,
-    Event,
-    _message,
-)
+from twinlift.events import EV_CABLE_FORCE_SINGULAR, event_from_code
 from twinlift.geometry import column, cross, dot, norm, scale, unit, vec
 from twinlift.layout import A_B1D, CMD_SIZE, ERROR_NAMES, VEH_SIZE
 from twinlift.state import State
@@ -277,6 +272,60 @@ class Controller:
                                 f"{type(scenario).__name__}", field="scenario")
         return cls(scenario, dt=dt)
 
+    @classmethod
+    def from_parts(cls, params, gains, reference, *, dt: float, kind: str = "geometric",
+                   model: str = "reduced", attitude=None, controller=None,
+                   cable=None) -> Controller:
+        """The controller from its parts, without a scenario file.
+
+        ``params`` (:class:`twinlift.params.PhysicalParams` or a dict of its fields, SI): what the
+        controller believes; ``gains`` (:class:`twinlift.params.Gains` or dict); ``reference``
+        (:class:`twinlift.Reference` or dict, e.g. ``{"position": {"kind": "setpoint", ...},
+        "attitude": {...}}``); ``dt``: the control period (s); ``kind``: the control law
+        (``geometric``, ``decoupled``, ``lqr``, ``cooperative``). The state layout follows the
+        plant it will read: ``model`` ``"reduced"`` or ``"elastic"`` and ``attitude`` (a dict
+        or :class:`~twinlift.scenario.AttitudeOptions`; ``{"enabled": True}`` turns the
+        attitude layer on); ``controller``: the other ``[controller]`` options
+        (``feedforward``, ``min_cable_force``, ``lqr``); ``cable``: ``[cable]`` of an elastic
+        plant. Invalid parts raise :class:`ScenarioError` naming the field. Equivalent to
+        :meth:`from_scenario` of the scenario with these tables.
+        """
+        from pydantic import BaseModel
+
+        from twinlift.reference import Reference
+        from twinlift.scenario import Scenario
+
+        def table(value, name):
+            if value is None:
+                return {}
+            if isinstance(value, BaseModel):
+                return value.model_dump()
+            if isinstance(value, dict):
+                return dict(value)
+            raise ScenarioError(f"{name}: expected a dict or a twinlift model, got "
+                                f"{type(value).__name__}", field=name)
+
+        ref = table(reference, "reference")
+        try:
+            start = Reference.model_validate(ref)
+        except Exception:  # reported with its field by the scenario's validation below
+            start = None
+        initial = {"x_r": (0.0, 0.0, 0.0), "q_r": (1.0, 0.0, 0.0),
+                   "q_1": (0.0, 0.0, -1.0), "q_2": (0.0, 0.0, -1.0)}
+        if start is not None:  # at rest under the reference at t = 0, cables straight down
+            t0 = np.zeros(1)
+            initial["x_r"] = tuple(start.position.evaluate(t0, 0)[0, 0])
+            initial["q_r"] = tuple(start.attitude.evaluate(t0, 0)[0, 0])
+        data = {"name": "controller", "model": model, "params": table(params, "params"),
+                "gains": table(gains, "gains"), "reference": ref, "initial": initial,
+                "controller": {**table(controller, "controller"), "kind": kind},
+                "solver": {"dt": dt, "duration": dt}}
+        if attitude is not None:
+            data["attitude"] = table(attitude, "attitude")
+        if cable is not None:
+            data["cable"] = table(cable, "cable")
+        return cls(Scenario.from_dict(data))
+
     # ---------------------------------------------------------------- memory
     def reset(self, t0: float = 0.0, state=None) -> None:
         """Forget the desired-attitude history; the next :meth:`step` is the first control
@@ -402,9 +451,5 @@ class Controller:
             found.append((int(row[_O_PROBLEM]), int(row[_O_INDEX]), float(row[_O_VALUE])))
         if not found:
             return ()
-        out = []
-        for code, index, value in found:
-            kind, fatal = EVENT_KINDS[code]
-            out.append(Event(kind, t, self._count, index, float(value), fatal,
-                             _message(code, t, index, float(value))))
-        return tuple(out)
+        return tuple(event_from_code(code, t, self._count, index, float(value))
+                     for code, index, value in found)

@@ -135,6 +135,13 @@ def _message(code: int, time: float, index: int, value: float) -> str:
     return f"event code {code} {at}"
 
 
+def event_from_code(code: int, time: float, step: int, index: int, value: float) -> Event:
+    """The :class:`Event` of an engine event code (``EV_*``) at ``time`` (s), sample ``step``,
+    with its kind, fatality and one-line message; an unknown code gets the kind ``code_<n>``."""
+    kind, fatal = EVENT_KINDS.get(code, (f"code_{code}", False))
+    return Event(kind, time, step, index, value, fatal, _message(code, time, index, value))
+
+
 def decode_events(codes, steps, indices, values, n_events: int, dt: float) -> tuple[Event, ...]:
     """Events from the kernel's arrays (the first ``n_events`` rows); times are ``step·dt``."""
     out = []
@@ -142,7 +149,5 @@ def decode_events(codes, steps, indices, values, n_events: int, dt: float) -> tu
         code, step, index, value = int(codes[n]), int(steps[n]), int(indices[n]), float(values[n])
         if code == 0:  # a slot never written (events were dropped before it)
             continue
-        kind, fatal = EVENT_KINDS.get(code, (f"code_{code}", False))
-        time = step * dt
-        out.append(Event(kind, time, step, index, value, fatal, _message(code, time, index, value)))
+        out.append(event_from_code(code, step * dt, step, index, value))
     return tuple(out)

@@ -21,6 +21,15 @@ __all__ = ["Plant"]
 STEP_METHODS = ("euler", "rk4-zoh")
 
 
+def _check_step_method(integrator: str) -> None:
+    if integrator not in STEP_METHODS:
+        raise ScenarioError(
+            f"integrator = {integrator!r}: Plant.step holds the command over the step; "
+            f"allowed: {', '.join(map(repr, STEP_METHODS))} (for 'rk4' write the stages "
+            "with Plant.rhs and Controller.evaluate, docs/controller.md)",
+            field="integrator")
+
+
 class Plant:
     """The plant of a scenario: reduced (24 slots) for the paper's setup, else full (48 slots,
     reduced or elastic plant part, with or without the attitude layer).
@@ -41,15 +50,13 @@ class Plant:
                 "vehicle: tl.Plant models the ideal vehicle only (no limits, rate, delay or lag "
                 "yet); tl.simulate and tl.simulate_batch run [vehicle] (docs/vehicle.md)",
                 field="vehicle")
-        integrator = scenario.solver.integrator if integrator is None else integrator
-        if integrator not in STEP_METHODS:
-            raise ScenarioError(
-                f"integrator = {integrator!r}: Plant.step holds the command over the step; "
-                f"allowed: {', '.join(map(repr, STEP_METHODS))} (for 'rk4' write the stages "
-                "with Plant.rhs and Controller.evaluate, docs/controller.md)",
-                field="integrator")
+        if integrator is not None:
+            _check_step_method(integrator)
+        # a scenario's own rk4/radau/lsoda leaves initial_state and rhs usable; step says why not
+        default = scenario.solver.integrator
         self.scenario = scenario
-        self.integrator = integrator
+        self.integrator = integrator or (default if default in STEP_METHODS else None)
+        self._requested = integrator or default
         self._prep = compile_scenario(scenario, warn=False)
         self._model = self._prep.model
         self._engine_plant = plant_for(self._model, getattr(self._prep, "controller",
@@ -65,7 +72,9 @@ class Plant:
     @classmethod
     def from_scenario(cls, scenario, *, integrator: str | None = None) -> Plant:
         """The plant of ``scenario``; ``integrator`` (``"euler"`` or ``"rk4-zoh"``) is the
-        scheme of :meth:`step` (default: the scenario's)."""
+        scheme of :meth:`step` (default: the scenario's; a scenario integrating with ``rk4``,
+        ``radau`` or ``lsoda`` gives a plant whose :meth:`initial_state` and :meth:`rhs` work
+        and whose :meth:`step` raises, naming ``integrator``)."""
         from twinlift.scenario import Scenario
 
         if not isinstance(scenario, Scenario):
@@ -135,6 +144,8 @@ class Plant:
         from twinlift.engine.loop import advance_for
         from twinlift.engine.plants import new_workspace, plant_rhs
 
+        if self.integrator is None:
+            _check_step_method(self._requested)
         dt = float(dt)
         if not (np.isfinite(dt) and dt > 0.0):
             raise ScenarioError(f"dt = {dt!r}: the step must be a positive number of seconds",

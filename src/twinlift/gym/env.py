@@ -18,7 +18,7 @@ import numpy as np
 from gymnasium import spaces
 
 from twinlift.errors import ScenarioError
-from twinlift.events import EVENT_KINDS, _message
+from twinlift.events import event_from_code
 from twinlift.gym import _kernel as K
 from twinlift.layout import ERROR_NAMES, P_G, P_M_Q, P_M_R, STATE_FIELDS, STATE_SIZE
 
@@ -295,8 +295,9 @@ class TwinLiftEnv(gymnasium.Env):
         self._ended = done or truncated
         info = self._info(k)
         if done:
-            info["event"] = EVENT_KINDS[int(code)][0]
-            info["message"] = _message(int(code), t, int(index), float(value))
+            event = event_from_code(int(code), t, k, int(index), float(value))
+            info["event"] = event.kind
+            info["message"] = event.message
         return self._obs.copy(), reward, done, truncated, info
 
     # ---------------------------------------------------------------- helpers
