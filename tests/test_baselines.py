@@ -179,6 +179,54 @@ def test_lqr_weights_are_validated_and_change_the_gain(lqr_case):
     assert np.abs(bold.model.ctrl[9:]).max() > 2.0 * np.abs(prep.model.ctrl[9:]).max()
 
 
+def _discrete(sc, period):
+    return lqr_design(sc.replace({"solver.dt": period, "controller.lqr": {"discrete": True}}),
+                      reduced_rhs)
+
+
+def test_discrete_lqr_is_dlqr_of_the_zoh_plant(lqr_case):
+    """[controller.lqr] discrete: the gain is python-control's dlqr of its c2d (zoh) plant with
+    the weights times T, its poles inside the unit circle, and it is what the law runs."""
+    import control
+
+    sc, _, continuous = lqr_case
+    period = 0.05
+    design = _discrete(sc, period)
+    plant = control.c2d(control.ss(continuous.A, continuous.B, np.eye(18), 0.0), period, "zoh")
+    np.testing.assert_allclose(design.A_d, plant.A, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(design.B_d, plant.B, rtol=0, atol=1e-12)
+    K, _, poles = control.dlqr(plant.A, plant.B, design.Q * period, design.R * period)
+    np.testing.assert_allclose(design.K, K, rtol=1e-9, atol=1e-9)
+    assert design.period == period and np.all(np.abs(design.poles) < 1.0)
+    closed = design.A_d - design.B_d @ design.K
+    np.testing.assert_allclose(np.sort_complex(np.linalg.eigvals(closed)),
+                               np.sort_complex(poles), atol=1e-9)
+    sampled = sc.replace({"solver.dt": period, "controller.lqr": {"discrete": True}})
+    prep = compile_scenario(sampled, warn=False)
+    assert np.array_equal(prep.model.ctrl[9:].reshape(6, 18), design.K)
+
+
+def test_discrete_gain_tends_to_the_continuous_one_at_first_order(lqr_case):
+    """K_d(T) = K + O(T): halving the period halves the difference (ratios within 2 ± 0.1)."""
+    sc, _, continuous = lqr_case
+    gaps = [np.abs(_discrete(sc, T).K - continuous.K).max() for T in (4e-3, 2e-3, 1e-3)]
+    assert gaps[0] / gaps[1] == pytest.approx(2.0, abs=0.1)
+    assert gaps[1] / gaps[2] == pytest.approx(2.0, abs=0.1)
+
+
+def test_discrete_lqr_holds_hover_where_the_continuous_gain_diverges():
+    """A command held 0.3 s ([vehicle] control_rate = 1/0.3 Hz): the continuous gain's
+    sampled loop is unstable (|z| = 3.2, linear) and the run diverges near 1 s; the dlqr gain's
+    (|z| <= 0.55) converges to 1e-8 m in 10 s."""
+    base = hover("lqr", duration=10.0).replace({"solver.integrator": "euler", "solver.dt": 0.005,
+                                                "vehicle.control_rate": 1.0 / 0.3})
+    continuous = run(base)
+    assert continuous.status == "stopped" and "diverged" in continuous.failure_message()
+    discrete = run(base.replace({"controller.lqr": {"discrete": True}}))
+    assert discrete.ok, discrete.failure_message()
+    assert discrete.error_array[0, 0] > 0.3 and discrete.error_array[-1, 0] < 1e-8
+
+
 @pytest.mark.parametrize("kind", BASELINES)
 def test_batch_runs_the_baseline_like_simulate(kind):
     sc = hover(kind, duration=4.0)

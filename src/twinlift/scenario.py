@@ -89,6 +89,9 @@ class LqrOptions(Frozen):
     cable_angle: PositiveReal = Field(0.2, description="rad; cable angle from vertical scale")
     cable_rate: PositiveReal = Field(1.0, description="rad/s; cable angular velocity scale")
     thrust: PositiveReal = Field(2.0, description="N; thrust deviation from hover scale")
+    discrete: bool = Field(False, description="design for the sampled loop: the plant's ZOH "
+                                              "discretisation at the control period and the "
+                                              "discrete Riccati equation (dlqr)")
 
 
 class ControllerOptions(Frozen):

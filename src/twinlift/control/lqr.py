@@ -24,6 +24,15 @@ Bryson weights ``Q = diag(1/z_max²)``, ``R = I/u_max²`` from ``[controller.lqr
     u_j = u_h + (m_Q + m_r/2) ẍ_d − (K z)_j,
 
 the acceleration feed-forward making it track a moving reference as well as hold a setpoint.
+
+**Discrete design** (``[controller.lqr] discrete = true``). A digital controller holds its
+command over the control period ``T`` (``solver.dt``, or ``1/vehicle.control_rate``); the
+continuous gain ignores that hold, and near ``T`` of the order of the fastest closed-loop time
+constant it loses damping first. The discrete design uses the exact zero-order-hold
+discretisation ``A_d = e^{AT}``, ``B_d = ∫_0^T e^{As} ds B`` (one matrix exponential of
+``[[A, B], [0, 0]] T``) and ``K = control.dlqr(A_d, B_d, Q T, R T)`` (the continuous weights
+integrated over one period, so that both designs weigh the same cost as ``T → 0``); the poles
+it reports are those of ``A_d − B_d K`` (inside the unit circle).
 The gain is built once per scenario (``Model.ctrl``): a batch that varies the controller's
 parameters keeps the nominal gain.
 
@@ -66,7 +75,10 @@ C_K = 9
 CTRL_SIZE = C_K + N_IN * N_DEV
 _CABLE_BASE = np.array([[0.0, 0.0, -1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])  # q_j0, b_1, b_2
 
-LqrDesign = namedtuple("LqrDesign", "A B Q R K poles q_r0 basis")
+#: ``period``: the control period T (s) of a discrete design (then ``poles`` are those of
+#: ``A_d − B_d K``, z-plane, and ``A_d``, ``B_d`` the ZOH discretisation), else None (``poles``:
+#: ``eig(A − B K)``, 1/s; ``A_d = B_d = None``)
+LqrDesign = namedtuple("LqrDesign", "A B Q R K poles q_r0 basis period A_d B_d")
 
 
 # ------------------------------------------------------------------------ compiled law
@@ -223,17 +235,45 @@ def design_rod_direction(scenario) -> np.ndarray:
     return q
 
 
+def zoh_discretise(A: np.ndarray, B: np.ndarray, period: float) -> tuple[np.ndarray, np.ndarray]:
+    """``(A_d, B_d)``: the exact zero-order-hold discretisation of ``ż = A z + B v`` over
+    ``period`` (s), from one matrix exponential of ``[[A, B], [0, 0]] period``."""
+    from scipy.linalg import expm
+
+    n, m = B.shape
+    block = np.zeros((n + m, n + m))
+    block[:n, :n] = A
+    block[:n, n:] = B
+    E = expm(block * period)
+    return E[:n, :n], E[:n, n:]
+
+
+def control_period(scenario) -> float:
+    """The period (s) over which the controller's command is held: ``solver.dt``, times the
+    vehicle's rate divisor when ``[vehicle] control_rate`` is set."""
+    dt = scenario.solver.dt
+    return dt * scenario.vehicle.control_steps(dt)
+
+
 def lqr_design(scenario, rhs) -> LqrDesign:
     """The whole design for ``scenario``: ``A, B, Q, R``, the gain ``K`` (6, 18) of
-    ``control.lqr``, the closed-loop poles ``eig(A − B K)`` (1/s), ``q_r0`` and its basis."""
+    ``control.lqr`` (or ``control.dlqr`` of the ZOH plant with ``discrete``, see the module),
+    the closed-loop poles, ``q_r0`` and its basis."""
     import control
 
     options = scenario.controller.lqr_options
     q_r0 = design_rod_direction(scenario)
     A, B = linearise(scenario.controller_params.to_array(), q_r0, rhs)
     Q, R = bryson_weights(options)
-    K, _, poles = control.lqr(A, B, Q, R)
-    return LqrDesign(A, B, Q, R, np.asarray(K), np.asarray(poles), q_r0, tangent_basis(q_r0))
+    if not options.discrete:
+        K, _, poles = control.lqr(A, B, Q, R)
+        return LqrDesign(A, B, Q, R, np.asarray(K), np.asarray(poles), q_r0,
+                         tangent_basis(q_r0), None, None, None)
+    period = control_period(scenario)
+    A_d, B_d = zoh_discretise(A, B, period)
+    K, _, poles = control.dlqr(A_d, B_d, Q * period, R * period)
+    return LqrDesign(A, B, Q, R, np.asarray(K), np.asarray(poles), q_r0, tangent_basis(q_r0),
+                     period, A_d, B_d)
 
 
 def lqr_data(scenario, rhs) -> np.ndarray:
