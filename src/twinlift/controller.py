@@ -238,8 +238,9 @@ class Controller:
         from twinlift.engine.compile import compile_scenario
         from twinlift.engine.controllers import uses_reduced_plant
 
-        if scenario.vehicle.active:  # the vehicle is the plant's: the law runs as commanded
-            scenario = scenario.replace({"vehicle": {}})
+        if scenario.vehicle.active or scenario.sensors.active:
+            # the vehicle and the sensors are the plant's: the law runs on the state it is given
+            scenario = scenario.replace({"vehicle": {}, "sensors": {}})
         prep = compile_scenario(scenario, warn=False)
         self._kernel = _kernel_for(getattr(prep, "controller", "geometric"))
         self.scenario = scenario

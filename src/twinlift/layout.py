@@ -151,7 +151,15 @@ V_ALPHA = 8  # exp(-dt/tau): one step of the first-order motor lag (0: no lag)
 V_RATE_STEPS = 9  # plant steps per control update (1: every step)
 V_DELAY_STEPS = 10  # plant steps between a command's computation and its effect
 V_LAG_MEAN = 11  # (tau/dt)(1 - exp(-dt/tau)): the lag's mean over a step (0: no lag)
-VEH_SIZE = 12
+# sensors (``[sensors]``, docs/vehicle.md): what the controller measures at its control instants
+V_SENSE_ON = 12  # 1.0: the measurement below replaces the exact state in the control law
+V_NOISE = 13  # white-noise std per channel kind (SENSOR_CHANNELS order, 6 slots; SI, rad)
+V_BIAS = 19  # std of the constant bias drawn once per run, per channel (6 slots)
+V_SENSE_SEED = 25  # the seed of the measurement streams (an integer < 2**53)
+VEH_SIZE = 26
+#: the measured channel kinds, in V_NOISE / V_BIAS order (cables 1 and 2 each draw their own)
+SENSOR_CHANNELS = ("position", "velocity", "rod_direction", "rod_rate", "cable_direction",
+                   "cable_rate")
 
 # one command of the actuator path, per quadrotor, shape (CMD_SIZE,)
 CMD_U = 0  # the commanded thrust vector after the tilt limit, N (3 slots)

@@ -50,6 +50,11 @@ class Plant:
                 "vehicle: tl.Plant models the ideal vehicle only (no limits, rate, delay or lag "
                 "yet); tl.simulate and tl.simulate_batch run [vehicle] (docs/vehicle.md)",
                 field="vehicle")
+        if scenario.sensors.active:
+            raise ScenarioError(
+                "sensors: tl.Plant is the plant only; the measurement belongs to the loop you "
+                "write (tl.simulate and tl.simulate_batch run [sensors], docs/vehicle.md)",
+                field="sensors")
         if integrator is not None:
             _check_step_method(integrator)
         # a scenario's own rk4/radau/lsoda leaves initial_state and rhs usable; step says why not

@@ -35,6 +35,7 @@ from twinlift.layout import (
     CONTROLLER_KINDS,
     FEEDFORWARD_MODES,
     INTEGRATORS,
+    SENSOR_CHANNELS,
     STATE_FIELDS,
     STATE_SIZE,
 )
@@ -316,6 +317,50 @@ class VehicleOptions(Frozen):
         return out
 
 
+class SensorChannel(Frozen):
+    """One measured quantity: white noise (a new Gaussian draw at every control instant) and
+    a constant bias (one Gaussian draw per run), each given by its standard deviation."""
+
+    noise: NonNegativeReal = Field(0.0, description="std of the white noise per axis")
+    bias: NonNegativeReal = Field(0.0, description="std of the constant bias per axis")
+
+
+class SensorOptions(Frozen):
+    """What the controller measures (``docs/vehicle.md``; all exact by default, bit for bit).
+
+    At each control instant the control law sees the reduced state with seeded Gaussian errors
+    per axis: rod centre position (m) and velocity (m/s); rod and cable directions, each turned
+    by a small random rotation (rad per tangent axis); rod and cable angular velocities (rad/s,
+    kept tangent). The recorded error norms stay those of the true state. Needs the held inputs
+    of the vehicle path (``euler`` or ``rk4-zoh``).
+    """
+
+    position: SensorChannel = Field(SensorChannel(), description="rod centre x_r, m")
+    velocity: SensorChannel = Field(SensorChannel(), description="rod centre velocity v_r, m/s")
+    rod_direction: SensorChannel = Field(SensorChannel(), description="rod direction q_r, rad")
+    rod_rate: SensorChannel = Field(SensorChannel(), description="rod angular velocity, rad/s")
+    cable_direction: SensorChannel = Field(SensorChannel(),
+                                           description="cable directions q_1, q_2, rad")
+    cable_rate: SensorChannel = Field(SensorChannel(),
+                                      description="cable angular velocities, rad/s")
+    seed: int = Field(0, ge=0, lt=2**53, description="seed of the measurement noise and bias")
+
+    @property
+    def active(self) -> bool:
+        """Whether any channel has noise or bias."""
+        return any(getattr(self, name) != SensorChannel() for name in SENSOR_CHANNELS)
+
+    def fill(self, out: np.ndarray) -> None:
+        """Write the ``V_SENSE_*`` slots of a (VEH_SIZE,) vehicle array."""
+        from twinlift.layout import V_BIAS, V_NOISE, V_SENSE_ON, V_SENSE_SEED
+
+        out[V_SENSE_ON] = 1.0 if self.active else 0.0
+        for i, name in enumerate(SENSOR_CHANNELS):
+            out[V_NOISE + i] = getattr(self, name).noise
+            out[V_BIAS + i] = getattr(self, name).bias
+        out[V_SENSE_SEED] = float(self.seed)
+
+
 def _whole_steps(interval: float, dt: float, field: str, value: float, unit: str,
                  allowed: str, zero: bool = False) -> int:
     """``interval/dt`` as an int when it is one to 1e-9 (relative), else ValueError naming
@@ -343,6 +388,7 @@ class Scenario(Frozen):
     attitude: AttitudeOptions = AttitudeOptions()
     controller: ControllerOptions = ControllerOptions()
     vehicle: VehicleOptions = VehicleOptions()
+    sensors: SensorOptions = SensorOptions()
     disturbance: Disturbance = Disturbance()
     solver: SolverOptions = SolverOptions()
     sweep: SweepSpec | None = None
@@ -359,11 +405,12 @@ class Scenario(Frozen):
             raise ValueError(f"solver.integrator = {self.solver.integrator!r} does not support "
                              "the attitude layer (its desired rates are backward differences of "
                              "samples); use rk4, or attitude.enabled = false")
-        if self.vehicle.active:
-            if self.solver.integrator not in ("euler", "rk4-zoh"):
-                raise ValueError(f"solver.integrator = {self.solver.integrator!r} with [vehicle]"
+        for table, on in (("vehicle", self.vehicle.active), ("sensors", self.sensors.active)):
+            if on and self.solver.integrator not in ("euler", "rk4-zoh"):
+                raise ValueError(f"solver.integrator = {self.solver.integrator!r} with [{table}]"
                                  ": the vehicle holds its inputs over each step; allowed: "
                                  "'euler', 'rk4-zoh'")
+        if self.vehicle.active:
             self.vehicle.to_array(self.solver.dt)  # rate and delay fit the step
         return self
 

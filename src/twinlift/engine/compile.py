@@ -27,6 +27,7 @@ from twinlift.layout import (
     P_M_Q,
     SPHERE_PAIRS,
     STATE_SIZE,
+    V_ON,
 )
 from twinlift.models.elastic import elastic_state_from_reduced
 from twinlift.models.reduced import solve_tensions
@@ -60,6 +61,15 @@ def project_initial_state(x0: np.ndarray, warn: bool = True,
         warnings.warn(f"initial state was off the manifold and has been projected: {detail}",
                       InitialStateProjectedWarning, stacklevel=stacklevel)
     return x, removed
+
+
+def vehicle_array(sc: Scenario) -> np.ndarray:
+    """``Model.vehicle`` (VEH_SIZE,): ``[vehicle]`` and ``[sensors]`` for the step of ``sc``;
+    ``V_ON`` when either differs from the ideal (the held-input path of the vehicle)."""
+    out = sc.vehicle.to_array(sc.solver.dt)
+    sc.sensors.fill(out)
+    out[V_ON] = 1.0 if (sc.vehicle.active or sc.sensors.active) else 0.0
+    return out
 
 
 @dataclass(frozen=True)
@@ -114,7 +124,7 @@ def compile_scenario(sc: Scenario, *, warn: bool = True) -> Compiled:
                   bool(sc.cable.tension_only and plant == MODEL_ELASTIC), params, p_ctrl, gains,
                   sc.controller.feedforward_code, float(cable_k), float(cable_c),
                   sc.attitude.to_array(), np.array(sc.params.J_Q, dtype=float),
-                  controller_data(sc), sc.vehicle.to_array(solver.dt))
+                  controller_data(sc), vehicle_array(sc))
     options = Options(solver.integrator_code, float(solver.dt), int(n_steps),
                       float(sc.controller.min_cable_force), float(solver.divergence_limit),
                       float(solver.min_separation))

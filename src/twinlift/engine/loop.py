@@ -247,9 +247,9 @@ def _rows_parallel(model0, opts, sig0, X0, p_plant, p_ctrl, gains, cable, sample
                    tr_tension, tr_thrust, metrics, imetrics):
     for i in prange(X0.shape[0]):
         # the row index as int64, as in _rows_serial (a prange index is uint64): one _row
-        row_kernel(model0, opts, sig0, np.int64(i), X0, p_plant, p_ctrl, gains, cable, sample_seed, bound,
-                   settle_fraction, tolerance, trace_slot, trace_every, tr_state, tr_err,
-                   tr_tension, tr_thrust, metrics, imetrics)
+        row_kernel(model0, opts, sig0, np.int64(i), X0, p_plant, p_ctrl, gains, cable,
+                   sample_seed, bound, settle_fraction, tolerance, trace_slot, trace_every,
+                   tr_state, tr_err, tr_tension, tr_thrust, metrics, imetrics)
 
 
 def _rows_serial(model0, opts, sig0, X0, p_plant, p_ctrl, gains, cable, sample_seed, bound,

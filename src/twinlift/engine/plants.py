@@ -40,6 +40,7 @@ from twinlift.control.attitude import (
     desired_rates_backward,
 )
 from twinlift.control.geometric import geometric_control
+from twinlift.engine.sensors import measure_with_noise
 from twinlift.engine.structs import OUTLINED, PART, Options, Plant, Sample, Workspace
 from twinlift.engine.vehicle import (
     LIMIT_TILT,
@@ -99,6 +100,7 @@ from twinlift.layout import (
     V_ON,
     V_R,
     V_RATE_STEPS,
+    V_SENSE_ON,
     W_1,
     W_2,
     W_R,
@@ -340,7 +342,14 @@ def full_commands(model, opts, X, xd_row, qd_row, ws, at_sample):
         u_1, u_2 = held_thrusts(ws)
         apply_vehicle(model, ws)
         return u_1, u_2, n_1, n_2, 0, 0, 0.0
-    u_1, u_2, n_1, n_2 = controller_law(model, ws.xm, xd_row, qd_row, ws.err, at_sample)
+    sensed = with_vehicle and vehicle[V_SENSE_ON] != 0.0
+    if sensed:  # the true errors are recorded; the law then runs on the measurement
+        controller_law(model, ws.xm, xd_row, qd_row, ws.err, True)
+        measure_with_noise(vehicle, ws.act_count[0], ws.xm)
+    u_1, u_2, n_1, n_2 = controller_law(model, ws.xm, xd_row, qd_row, ws.err,
+                                        at_sample and not sensed)
+    if sensed:  # the exact state again for the guards and the recorder
+        measure(model, X, ws.xm, ws.cables)
     if with_vehicle:
         latest = ws.act_state[0]
         u_1, tilted_1 = limit_tilt(u_1, vehicle)

@@ -77,6 +77,11 @@ def _check_supported(sc) -> None:
         raise ScenarioError(f"solver.integrator = {sc.solver.integrator!r}: one environment "
                             f"step holds the action; allowed: {', '.join(map(repr, _INTEGRATORS))}",
                             field="solver.integrator")
+    for table, on in (("vehicle", sc.vehicle.active), ("sensors", sc.sensors.active)):
+        if on:
+            raise ScenarioError(f"{table}: the environment flies the ideal vehicle with exact "
+                                f"observations (no [{table}] yet); remove the table",
+                                field=table)
     if sc.controller.kind != "geometric":
         raise ScenarioError(f"controller.kind = {sc.controller.kind!r}: the observation and the "
                             "residual use the geometric controller; allowed: 'geometric'",

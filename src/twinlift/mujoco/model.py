@@ -94,6 +94,10 @@ def check_supported(sc) -> None:
         raise ScenarioError("vehicle: engine = 'mujoco' flies the ideal vehicle only (no limits, "
                             "rate, delay or lag yet); remove [vehicle] or use engine = 'native'",
                             field="vehicle")
+    if sc.sensors.active:
+        raise ScenarioError("sensors: engine = 'mujoco' gives the controller the exact state "
+                            "(no [sensors] yet); remove [sensors] or use engine = 'native'",
+                            field="sensors")
 
 
 def _f(x: float) -> str:
