@@ -1,4 +1,5 @@
-"""What ``[vehicle]`` costs: steps per second with and without it, same run, same process.
+"""What ``[vehicle]`` and ``[sensors]`` cost: steps per second with and without them, same run,
+same process.
 
 Issue 13's target: the vehicle model costs at most 1.5x the steps per second of the same run
 without it. Two pairs, each interleaved over ``--repeats`` rounds (CPU time of the calling
@@ -10,7 +11,8 @@ thread, median), after a warm-up run of each (Numba compiles on first use):
   48-slot full plant — the cost a user of the paper's setup sees.
 
 Vehicle: thrust limit 15 N, tilt 0.6 rad, moments 0.1 N m, control at 100 Hz, 10 ms delay,
-30 ms motor lag::
+30 ms motor lag; "vehicle+sensors" adds noise and bias on every measured channel (the law then
+runs twice per control instant: once on the true state for the recorded errors)::
 
     .venv/bin/python benchmarks/bench_vehicle.py [--repeats 5] [--duration 10]
 """
@@ -27,6 +29,8 @@ import twinlift as tl
 VEHICLE = {"vehicle.thrust_max": 15.0, "vehicle.max_tilt": 0.6,
            "vehicle.moment_max": [0.1, 0.1, 0.1], "vehicle.control_rate": 100.0,
            "vehicle.delay": 0.01, "vehicle.motor_time_constant": 0.03}
+SENSORS = {"sensors": {name: {"noise": 1e-3, "bias": 1e-3} for name in (
+    "position", "velocity", "rod_direction", "rod_rate", "cable_direction", "cable_rate")}}
 
 
 def _cpu_seconds(sc: tl.Scenario) -> float:
@@ -50,16 +54,22 @@ def main() -> None:
         "paper euler": tl.Scenario.preset("paper").replace({"solver.duration": args.duration}),
     }
     for name, ideal in pairs.items():
-        vehicle = ideal.replace(VEHICLE)
+        variants = {"vehicle": ideal.replace(VEHICLE),
+                    "vehicle+sensors": ideal.replace(VEHICLE).replace(SENSORS)}
         steps = ideal.solver.n_steps
-        _cpu_seconds(ideal), _cpu_seconds(vehicle)  # compile
-        without, with_ = [], []
+        for sc in (ideal, *variants.values()):
+            _cpu_seconds(sc)  # compile
+        times = {key: [] for key in ("ideal", *variants)}
         for _ in range(args.repeats):
-            without.append(_cpu_seconds(ideal))
-            with_.append(_cpu_seconds(vehicle))
-        a, b = statistics.median(without), statistics.median(with_)
-        print(f"{name:20s} ideal {steps / a / 1e3:7.1f} k steps/s   vehicle {steps / b / 1e3:7.1f}"
-              f" k steps/s   cost x{b / a:.2f}")
+            times["ideal"].append(_cpu_seconds(ideal))
+            for key, sc in variants.items():
+                times[key].append(_cpu_seconds(sc))
+        a = statistics.median(times["ideal"])
+        line = f"{name:20s} ideal {steps / a / 1e3:7.1f} k steps/s"
+        for key in variants:
+            b = statistics.median(times[key])
+            line += f"   {key} {steps / b / 1e3:7.1f} k steps/s (cost x{b / a:.2f})"
+        print(line)
 
 
 if __name__ == "__main__":
