@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test test-stress bench bench-full bench-ab lint clean
+.PHONY: demo test test-slow test-stress bench bench-full bench-ab lint clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -19,6 +19,10 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q --durations=25
+
+# the studies marked slow (each has a fast test of the same property in `make test`)
+test-slow: $(STAMP)
+	$(BIN)/python -m pytest -q -m slow
 
 # `make test` while two busy loops occupy two cores, STRESS_RUNS times in a row (stops at the
 # first failure). The loops are killed by pid on every exit (success, failure, Ctrl-C); the exit

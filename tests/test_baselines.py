@@ -227,9 +227,12 @@ def test_discrete_lqr_holds_hover_where_the_continuous_gain_diverges():
     assert discrete.error_array[0, 0] > 0.3 and discrete.error_array[-1, 0] < 1e-8
 
 
-@pytest.mark.parametrize("kind", BASELINES)
-def test_batch_runs_the_baseline_like_simulate(kind):
-    sc = hover(kind, duration=4.0)
+def test_batch_runs_a_baseline_like_simulate():
+    """The batch takes any law through the same bound copies as simulate (engine.controllers):
+    shown here for lqr (a law with its own data, Model.ctrl) on the reduced plant, and in
+    test_cooperative.py for the cooperative law on the elastic plant. Each further law would
+    only add ~40 s of cold compile (its metrics loop and row kernels) for the same plumbing."""
+    sc = hover("lqr", duration=4.0)
     x0 = np.tile(sc.initial.to_array(), (3, 1))
     x0[:, X_R] += [0.0, 0.2, -0.3]
     with warnings.catch_warnings():

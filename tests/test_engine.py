@@ -148,13 +148,12 @@ def _hover_thrust(model, x, xd, qd, err, with_errors):
     return (0.0, 0.0, up), (0.0, 0.0, up), 1.0, 1.0
 
 
-@pytest.mark.parametrize("preset, duration, same_bits", [("paper", 0.5, True),
-                                                         ("paper-full", 0.2, False)])
-def test_a_control_law_plugs_into_every_plant(monkeypatch, preset, duration, same_bits):
+def test_a_registered_control_law_runs_through_the_loop(monkeypatch):
     """A law registered in engine.controllers runs through the same loop (bound copies of the
-    plant): the geometric law under another name gives the same bits (checked on the reduced
-    plant: each full-plant copy costs ~45 s of cold compile, and the copies differ only in the
-    bound law); a hover law gives its own thrust at every sample, on both plants."""
+    plant): the geometric law under another name gives the same bits; a hover law gives its
+    own thrust at every sample. On the reduced plant: the full plant binds a law the same way
+    (controllers.plant_for), which the baselines on the elastic plant exercise
+    (test_baselines.py, test_cooperative.py); each full-plant copy costs ~45 s of cold compile."""
     import dataclasses
 
     from twinlift.engine import controllers
@@ -164,13 +163,12 @@ def test_a_control_law_plugs_into_every_plant(monkeypatch, preset, duration, sam
     monkeypatch.setitem(controllers.CONTROLLERS, "hover-thrust", (_hover_thrust, None))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        sc = tl.Scenario.preset(preset).replace({"solver.duration": duration})
+        sc = tl.Scenario.preset("paper").replace({"solver.duration": 0.5})
         prep = compile_scenario(sc)
     reference = run_series(sc, prep, False)
-    if same_bits:
-        same = run_series(sc, dataclasses.replace(prep, controller="same-as-geometric"), False)
-        for name in ("state", "inputs", "tensions", "error_array"):
-            assert np.array_equal(getattr(same, name), getattr(reference, name)), name
+    same = run_series(sc, dataclasses.replace(prep, controller="same-as-geometric"), False)
+    for name in ("state", "inputs", "tensions", "error_array"):
+        assert np.array_equal(getattr(same, name), getattr(reference, name)), name
     hover = run_series(sc, dataclasses.replace(prep, controller="hover-thrust"), False)
     p = sc.controller_params.to_array()
     assert np.all(hover.inputs[:, :, 2] == (p[0] + 0.5 * p[1]) * p[5])
