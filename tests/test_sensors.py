@@ -100,6 +100,22 @@ def test_exact_sensors_change_nothing_and_the_seed_fixes_the_run():
     assert not np.array_equal(other.state, a.state)
 
 
+def test_sensors_on_the_elastic_plant_with_the_attitude_layer():
+    """paper-full (rk4-zoh): the measurement the law sees comes from the cable geometry of the
+    elastic plant, the attitude layer reads its own states; noise changes the run, the recorded
+    errors stay smooth functions of the true state (their first samples equal the exact run's:
+    the first command is applied only after the first sample is recorded)."""
+    sc = tl.Scenario.preset("paper-full").replace({"solver.integrator": "rk4-zoh",
+                                                   "solver.duration": 0.5})
+    exact = tl.simulate(sc, progress=False)
+    noisy = tl.simulate(sc.replace(_all_channels(1e-3)), progress=False)
+    assert exact.ok and noisy.ok
+    np.testing.assert_array_equal(noisy.error_array[0], exact.error_array[0])
+    assert not np.array_equal(noisy.plant_state[-1], exact.plant_state[-1])
+    gap = np.abs(noisy.error_array - exact.error_array).max()
+    assert 1e-6 < gap < 0.1  # a millimetre of noise moves the rod, but only a little
+
+
 def test_a_batch_with_sensors_equals_simulate_of_each_sample():
     sc = _hover(duration=0.5).replace(_all_channels(2e-3, 1e-3))
     sc = sc.replace(sweep={"samples": 4, "seed": 2,
