@@ -4,8 +4,9 @@ Run: ``.venv/bin/python benchmarks/bench_compare.py [--repeat N] [--duration T]`
 repetition includes Numba compilation of anything not yet in the on-disk cache; the median of
 the later ones is the figure to report (target: < 60 s on the 2-core development VM).
 
-With three registered controllers (geometric, decoupled, lqr) the study runs the three; a fourth
-``[controller] kind`` joins automatically once registered (``twinlift.layout.CONTROLLER_KINDS``).
+Every registered ``[controller] kind`` runs (``twinlift.layout.CONTROLLER_KINDS``: geometric,
+decoupled, lqr, cooperative). Measured: median 26.1 s warm, 77 s for the first run (session 18,
+quiet machine).
 """
 
 from __future__ import annotations
