@@ -178,3 +178,20 @@ from hypothesis import settings as _hypothesis_settings  # noqa: E402
 
 _hypothesis_settings.register_profile("twinlift", deadline=None)
 _hypothesis_settings.load_profile("twinlift")
+
+
+#: a sweep of the rod mass by ±20 % (the batch tests' per-sample variation)
+ROD_MASS_SWEEP = {"params": {"m_r": {"distribution": "uniform", "low": -0.2, "high": 0.2,
+                                     "relative": True}}}
+
+
+def assert_batch_rows_equal_simulate(sc, samples: int, seed: int) -> None:
+    """``simulate_batch`` of ``sc`` with ``samples`` rows of :data:`ROD_MASS_SWEEP` (seed
+    ``seed``): each row's final |e_x| and largest |e_qr| equal ``simulate`` of that sample."""
+    sc = sc.replace(sweep={"samples": samples, "seed": seed, **ROD_MASS_SWEEP})
+    table = tl.simulate_batch(sc, progress=False)
+    for row in range(len(table)):
+        one, _ = tl.batch.sample_scenario(sc, table, row)
+        s = tl.simulate(one, progress=False).summary()
+        assert table.iloc[row]["final.e_x"] == s["final"]["e_x"]
+        assert table.iloc[row]["max.e_qr"] == s["max"]["e_qr"]

@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 import twinlift as tl
+from conftest import assert_batch_rows_equal_simulate
 from twinlift.disturbances import counter_key
 from twinlift.engine.compile import vehicle_array
 from twinlift.engine.sensors import SENSOR_STREAM, measure_with_noise, standard_normal3
@@ -118,15 +119,7 @@ def test_sensors_on_the_elastic_plant_with_the_attitude_layer():
 
 def test_a_batch_with_sensors_equals_simulate_of_each_sample():
     sc = _hover(duration=0.5).replace(_all_channels(2e-3, 1e-3))
-    sc = sc.replace(sweep={"samples": 4, "seed": 2,
-                           "params": {"m_r": {"distribution": "uniform", "low": -0.2,
-                                              "high": 0.2, "relative": True}}})
-    table = tl.simulate_batch(sc, progress=False)
-    for row in range(len(table)):
-        one, _ = tl.batch.sample_scenario(sc, table, row)
-        s = tl.simulate(one, progress=False).summary()
-        assert table.iloc[row]["final.e_x"] == s["final"]["e_x"]
-        assert table.iloc[row]["max.e_qr"] == s["max"]["e_qr"]
+    assert_batch_rows_equal_simulate(sc, samples=4, seed=2)
 
 
 def test_the_ultimate_error_grows_linearly_with_the_noise_level():

@@ -20,6 +20,7 @@ import numpy as np
 import pytest
 
 import twinlift as tl
+from conftest import assert_batch_rows_equal_simulate
 
 DT = 0.002
 
@@ -241,15 +242,7 @@ def test_limits_survive_save_and_load(tmp_path):
 def test_a_batch_with_a_vehicle_equals_simulate_of_each_sample():
     sc = _paper(duration=0.3, thrust_max=15.0, control_rate=100.0, delay=0.004,
                 motor_time_constant=0.03)
-    sc = sc.replace(sweep={"samples": 6, "seed": 4,
-                           "params": {"m_r": {"distribution": "uniform", "low": -0.2,
-                                              "high": 0.2, "relative": True}}})
-    table = tl.simulate_batch(sc, progress=False)
-    for row in range(len(table)):
-        one, _ = tl.batch.sample_scenario(sc, table, row)
-        s = tl.simulate(one, progress=False).summary()
-        assert table.iloc[row]["final.e_x"] == s["final"]["e_x"]
-        assert table.iloc[row]["max.e_qr"] == s["max"]["e_qr"]
+    assert_batch_rows_equal_simulate(sc, samples=6, seed=4)
 
 
 def test_plant_and_mujoco_refuse_a_vehicle_and_the_controller_ignores_it():

@@ -291,7 +291,7 @@ class Controller:
         plant. Invalid parts raise :class:`ScenarioError` naming the field. Equivalent to
         :meth:`from_scenario` of the scenario with these tables.
         """
-        from pydantic import BaseModel
+        from pydantic import BaseModel, ValidationError
 
         from twinlift.reference import Reference
         from twinlift.scenario import Scenario
@@ -309,7 +309,7 @@ class Controller:
         ref = table(reference, "reference")
         try:
             start = Reference.model_validate(ref)
-        except Exception:  # reported with its field by the scenario's validation below
+        except ValidationError:  # reported with its field by the scenario's validation below
             start = None
         initial = {"x_r": (0.0, 0.0, 0.0), "q_r": (1.0, 0.0, 0.0),
                    "q_1": (0.0, 0.0, -1.0), "q_2": (0.0, 0.0, -1.0)}
@@ -320,11 +320,8 @@ class Controller:
         data = {"name": "controller", "model": model, "params": table(params, "params"),
                 "gains": table(gains, "gains"), "reference": ref, "initial": initial,
                 "controller": {**table(controller, "controller"), "kind": kind},
+                "attitude": table(attitude, "attitude"), "cable": table(cable, "cable"),
                 "solver": {"dt": dt, "duration": dt}}
-        if attitude is not None:
-            data["attitude"] = table(attitude, "attitude")
-        if cable is not None:
-            data["cable"] = table(cable, "cable")
         return cls(Scenario.from_dict(data))
 
     # ---------------------------------------------------------------- memory

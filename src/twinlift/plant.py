@@ -61,7 +61,6 @@ class Plant:
         default = scenario.solver.integrator
         self.scenario = scenario
         self.integrator = integrator or (default if default in STEP_METHODS else None)
-        self._requested = integrator or default
         self._prep = compile_scenario(scenario, warn=False)
         self._model = self._prep.model
         self._engine_plant = plant_for(self._model, getattr(self._prep, "controller",
@@ -149,8 +148,8 @@ class Plant:
         from twinlift.engine.loop import advance_for
         from twinlift.engine.plants import new_workspace, plant_rhs
 
-        if self.integrator is None:
-            _check_step_method(self._requested)
+        if self.integrator is None:  # the scenario's own integrator, which step cannot express
+            _check_step_method(self.scenario.solver.integrator)
         dt = float(dt)
         if not (np.isfinite(dt) and dt > 0.0):
             raise ScenarioError(f"dt = {dt!r}: the step must be a positive number of seconds",

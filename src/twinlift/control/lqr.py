@@ -265,13 +265,13 @@ def lqr_design(scenario, rhs) -> LqrDesign:
     q_r0 = design_rod_direction(scenario)
     A, B = linearise(scenario.controller_params.to_array(), q_r0, rhs)
     Q, R = bryson_weights(options)
-    if not options.discrete:
+    period = A_d = B_d = None
+    if options.discrete:
+        period = control_period(scenario)
+        A_d, B_d = zoh_discretise(A, B, period)
+        K, _, poles = control.dlqr(A_d, B_d, Q * period, R * period)
+    else:
         K, _, poles = control.lqr(A, B, Q, R)
-        return LqrDesign(A, B, Q, R, np.asarray(K), np.asarray(poles), q_r0,
-                         tangent_basis(q_r0), None, None, None)
-    period = control_period(scenario)
-    A_d, B_d = zoh_discretise(A, B, period)
-    K, _, poles = control.dlqr(A_d, B_d, Q * period, R * period)
     return LqrDesign(A, B, Q, R, np.asarray(K), np.asarray(poles), q_r0, tangent_basis(q_r0),
                      period, A_d, B_d)
 
