@@ -17,8 +17,13 @@ $(STAMP): $(BIN)/python pyproject.toml
 demo: $(STAMP)
 	$(BIN)/twinlift reproduce --out out/reproduce
 
+# two pytest workers (pytest-xdist), one test file each at a time; they share the Numba cache
+# (twinlift/_numba_cache.py serialises its writes)
+TEST_WORKERS ?= 2
+PYTEST := $(BIN)/python -m pytest -q -n $(TEST_WORKERS) --dist loadfile
+
 test: $(STAMP)
-	$(BIN)/python -m pytest -q --durations=25
+	$(PYTEST) --durations=25
 
 # the studies marked slow (each has a fast test of the same property in `make test`)
 test-slow: $(STAMP)
@@ -35,7 +40,7 @@ test-stress: $(STAMP)
 	trap 'exit 130' INT; trap 'exit 143' TERM; \
 	status=0; i=1; \
 	while [ $$i -le $(STRESS_RUNS) ]; do \
-		if $(BIN)/python -m pytest -q; then \
+		if $(PYTEST); then \
 			echo "stress run $$i/$(STRESS_RUNS): passed"; \
 		else \
 			status=$$?; echo "stress run $$i/$(STRESS_RUNS): failed"; break; \
