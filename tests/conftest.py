@@ -185,13 +185,17 @@ ROD_MASS_SWEEP = {"params": {"m_r": {"distribution": "uniform", "low": -0.2, "hi
                                      "relative": True}}}
 
 
-def assert_batch_rows_equal_simulate(sc, samples: int, seed: int) -> None:
-    """``simulate_batch`` of ``sc`` with ``samples`` rows of :data:`ROD_MASS_SWEEP` (seed
-    ``seed``): each row's final |e_x| and largest |e_qr| equal ``simulate`` of that sample."""
-    sc = sc.replace(sweep={"samples": samples, "seed": seed, **ROD_MASS_SWEEP})
+def assert_batch_rows_equal_simulate(sc, samples: int, seed: int, **sweep):
+    """``simulate_batch`` of ``sc`` with ``samples`` rows of :data:`ROD_MASS_SWEEP` and the
+    further ``[sweep]`` tables ``sweep`` (seed ``seed``): each row's final |e_x| and largest
+    |e_qr| equal ``simulate`` of that sample, and its replay scenario has no notes. Returns the
+    table."""
+    sc = sc.replace(sweep={"samples": samples, "seed": seed, **ROD_MASS_SWEEP, **sweep})
     table = tl.simulate_batch(sc, progress=False)
     for row in range(len(table)):
-        one, _ = tl.batch.sample_scenario(sc, table, row)
+        one, notes = tl.batch.sample_scenario(sc, table, row)
+        assert notes == []
         s = tl.simulate(one, progress=False).summary()
         assert table.iloc[row]["final.e_x"] == s["final"]["e_x"]
         assert table.iloc[row]["max.e_qr"] == s["max"]["e_qr"]
+    return table

@@ -24,10 +24,10 @@ from twinlift.analysis import certify
 from twinlift.analysis import lyapunov as ly
 from twinlift.analysis.certify import (
     CONDITION_MEANINGS,
-    disturbance_study,
     initial_lyapunov,
     shrink_initial_errors,
 )
+from twinlift.analysis.disturbance_bound import disturbance_study
 from twinlift.cli.certify import add_certify_parser, add_disturb_parser, cmd_certify, cmd_disturb
 
 pytestmark = pytest.mark.filterwarnings("ignore::twinlift.InitialStateProjectedWarning")

@@ -96,3 +96,13 @@ def test_retract_sphere_pair_normalises_and_projects():
     x = np.array([0.0, 2.0, 0.0, 1.0, 1.0, 1.0])
     geo.retract_sphere_pair(x, 0, 3)
     np.testing.assert_allclose(x, [0.0, 1.0, 0.0, 1.0, 0.0, 1.0], atol=1e-16)
+
+
+def test_unit_of_the_zero_vector_is_nan_not_an_exception():
+    """A zero vector has no direction: NaN, which the loop's guards turn into a non-finite
+    event (a ZeroDivisionError raised out of the compiled loop would lose the run)."""
+    from twinlift.geometry import norm, scale, unit
+
+    assert all(np.isnan(unit((0.0, 0.0, 0.0))))
+    a = (3.0, -4.0, 12.0)
+    assert unit(a) == scale(1.0 / norm(a), a)

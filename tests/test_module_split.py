@@ -85,3 +85,33 @@ def test_figure_modules_import_nothing_from_twinlift_nor_pyplot(module):
 def test_compiled_functions_keep_their_disk_cache(module, name):
     dispatcher = getattr(importlib.import_module(module), name)
     assert type(dispatcher._cache).__name__ != "NullCache", f"{module}.{name}: cache=False"
+
+
+def test_no_module_of_the_package_is_over_600_lines():
+    """Every module of ``src/twinlift`` (batch, sweep and certify were split for this)."""
+    long = {str(p.relative_to(SRC)): n for p in sorted(SRC.rglob("*.py"))
+            if (n := len(p.read_text().splitlines())) > MAX_LINES}
+    assert long == {}
+
+
+@pytest.mark.parametrize("package", ["twinlift.batch", "twinlift.analysis"])
+def test_every_name_of_a_split_package_resolves(package):
+    mod = importlib.import_module(package)
+    assert [name for name in mod.__all__ if not hasattr(mod, name)] == []
+
+
+def test_the_split_batch_sweep_and_certify_keep_their_names():
+    from twinlift import batch, sweep
+    from twinlift.analysis import certify, disturbance_bound
+    from twinlift.batch import inputs, run, table
+    from twinlift.sweep import report
+
+    assert batch.simulate_batch is run.simulate_batch
+    assert batch.BatchProblem is inputs.BatchProblem
+    assert batch.sample_scenario is inputs.sample_scenario
+    assert batch.METRIC_COLUMNS is table.METRIC_COLUMNS
+    assert sweep.summarize is report.summarize and sweep.worst_order is report.worst_order
+    assert callable(sweep.run_sweep) and callable(sweep.run_chunk)
+    assert (disturbance_bound.disturbance_study.__module__
+            == "twinlift.analysis.disturbance_bound")
+    assert certify.__module__ == "twinlift.analysis.certify"  # the function shadows its module

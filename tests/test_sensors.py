@@ -117,9 +117,30 @@ def test_sensors_on_the_elastic_plant_with_the_attitude_layer():
     assert 1e-6 < gap < 0.1  # a millimetre of noise moves the rod, but only a little
 
 
-def test_a_batch_with_sensors_equals_simulate_of_each_sample():
+def test_a_batch_with_sensors_per_sample_equals_simulate_of_each_sample():
+    """Each sample its own noise scale and noise seed; a sample replays with ``simulate``."""
     sc = _hover(duration=0.5).replace(_all_channels(2e-3, 1e-3))
-    assert_batch_rows_equal_simulate(sc, samples=4, seed=2)
+    table = assert_batch_rows_equal_simulate(
+        sc, samples=4, seed=2,
+        sensors={"noise_scale": {"distribution": "uniform", "low": -1.0, "high": 1.0}})
+    assert table["sensors.seed"].nunique() == 4
+    ratio = table["sensors.position.noise"] / table["sensors.velocity.bias"]
+    np.testing.assert_allclose(ratio, 2.0, rtol=1e-15)  # one scale for every channel
+    assert table["sensors.position.noise"].nunique() == 4
+
+
+def test_shared_sensor_seeds_keep_the_scenarios_seed():
+    from twinlift.sampling import SweepSpec, draw_samples
+
+    sc = _hover(duration=0.5).replace(_all_channels(2e-3))
+    spec = SweepSpec.model_validate({"sensors": {"seeds": "shared"}, **{
+        "params": {"m_r": {"distribution": "uniform", "low": -0.1, "high": 0.1}}}})
+    assert "sensors.seed" not in draw_samples(spec, 3, scenario=sc)
+    per_sample = draw_samples(SweepSpec(), 3, scenario=sc)["sensors.seed"].to_numpy()
+    assert len(set(per_sample)) == 3 and (per_sample < 2**53).all()
+    with pytest.raises(tl.ScenarioError, match="sweep.sensors.noise_scale"):
+        draw_samples(SweepSpec.model_validate({"sensors": {"noise_scale": {
+            "distribution": "uniform", "low": 0.0, "high": 1.0}}}), 2, scenario=_hover(0.5))
 
 
 def test_the_ultimate_error_grows_linearly_with_the_noise_level():
@@ -176,3 +197,25 @@ def test_sensors_survive_toml():
     sc = _hover(duration=0.2).replace(_all_channels(0.01, 0.002, seed=5))
     back = tl.scenario_from_toml(sc.to_toml())
     assert back.sensors == sc.sensors and back.sensors.active
+
+
+def test_a_noisy_run_that_loses_a_direction_stops_with_an_event():
+    """paper-full (rk4-zoh) with 0.0175 of noise on every channel, seed 0: on this machine at
+    t = 10.445 s a desired direction is the unit vector of a zero vector. The run (and the same
+    row of a batch) must end with an event and keep its samples, not raise out of the kernel."""
+    import pandas as pd
+
+    sc = tl.Scenario.preset("paper-full").replace({"solver.integrator": "rk4-zoh"})
+    noisy = sc.replace(_all_channels(0.0175, seed=0))
+    r = tl.simulate(noisy, progress=False)
+    assert r.status in ("completed", "stopped")
+    assert np.isfinite(r.state).all() and r.t[-1] > 1.0
+    if r.status == "stopped":
+        from twinlift.events import EVENT_KINDS
+
+        assert r.events[-1].kind in {kind for kind, fatal in EVENT_KINDS.values() if fatal}
+    row = pd.DataFrame({**{f"sensors.{c}.noise": [0.0175] for c in SENSOR_CHANNELS},
+                        "sensors.seed": [0]})
+    table = tl.simulate_batch(sc, row, progress=False)
+    assert table["status"].iloc[0] == r.status
+    assert table["n_samples"].iloc[0] == r.t.size

@@ -94,7 +94,7 @@ def test_worst_cases_rerun_alone(in_process, tmp_path):
     """The sweep perturbs the plant's m_r only (a plant-controller mismatch): each worst case
     is written with [controller.params] and ``twinlift run`` replays its metrics bit for bit."""
     worst = json.loads((in_process.out / "sweep.json").read_text())["worst"]
-    order = sweep._worst_order(in_process.table)
+    order = sweep.worst_order(in_process.table)
     assert [w["sample"] for w in worst] == [int(in_process.table.index[p]) for p in order[:5]]
     for entry in worst:
         assert entry["reproducible_with_run"], entry

@@ -239,10 +239,61 @@ def test_limits_survive_save_and_load(tmp_path):
     assert back.limited_fraction() == r.limited_fraction()
 
 
-def test_a_batch_with_a_vehicle_equals_simulate_of_each_sample():
+#: every scalar vehicle knob varied per sample (delay and rate get rounded to the step grid)
+VEHICLE_SWEEP = {
+    "motor_time_constant": {"distribution": "uniform", "low": -0.02, "high": 0.02},
+    "delay": {"distribution": "uniform", "low": -0.004, "high": 0.004},
+    "control_rate": {"distribution": "uniform", "low": -50.0, "high": 150.0},
+    "thrust_max": {"distribution": "uniform", "low": -0.2, "high": 0.2, "relative": True},
+    "max_tilt": {"distribution": "uniform", "low": -0.3, "high": 0.3, "relative": True},
+    "thrust_min": {"distribution": "uniform", "low": 0.0, "high": 1.0},
+}
+
+
+def test_a_batch_with_a_vehicle_per_sample_equals_simulate_of_each_sample():
     sc = _paper(duration=0.3, thrust_max=15.0, control_rate=100.0, delay=0.004,
-                motor_time_constant=0.03)
-    assert_batch_rows_equal_simulate(sc, samples=6, seed=4)
+                motor_time_constant=0.03, max_tilt=1.0)
+    table = assert_batch_rows_equal_simulate(sc, samples=6, seed=4, vehicle=VEHICLE_SWEEP)
+    for knob in VEHICLE_SWEEP:  # every knob varies
+        assert table[f"vehicle.{knob}"].nunique() > 1, knob
+    dt = sc.solver.dt
+    steps = table["vehicle.delay"].to_numpy() / dt
+    np.testing.assert_allclose(steps, np.round(steps), atol=1e-9)
+    per_update = 1.0 / (table["vehicle.control_rate"].to_numpy() * dt)
+    np.testing.assert_allclose(per_update, np.round(per_update), atol=1e-9)
+
+
+def test_a_vehicle_column_is_checked_per_sample_and_an_ideal_row_is_noted():
+    import pandas as pd
+
+    sc = _paper(duration=0.2)
+    bad = pd.DataFrame({"vehicle.control_rate": [100.0, 300.0]})
+    with pytest.raises(tl.ScenarioError, match=r"sample 1: vehicle.control_rate = 300.0 Hz") as e:
+        tl.simulate_batch(sc, bad, progress=False)
+    assert e.value.field == "vehicle.control_rate"
+    with pytest.raises(tl.ScenarioError, match="solver.integrator = 'rk4'"):
+        tl.simulate_batch(sc.replace({"solver.integrator": "rk4"}),
+                          pd.DataFrame({"vehicle.motor_time_constant": [0.02]}), progress=False)
+    with pytest.raises(tl.ScenarioError, match="unknown column 'vehicle.moment_max'"):
+        tl.simulate_batch(sc, pd.DataFrame({"vehicle.moment_max": [1.0]}), progress=False)
+    # one row with a lag, one ideal: both run the vehicle path; the ideal row's replay says so
+    mixed = pd.DataFrame({"vehicle.motor_time_constant": [0.02, 0.0]})
+    table = tl.simulate_batch(sc, mixed, progress=False)
+    assert (table["status"] == "completed").all()
+    assert tl.batch.sample_scenario(sc, table, 0)[1] == []
+    one, notes = tl.batch.sample_scenario(sc, table, 1)
+    assert not one.vehicle.active and "vehicle path" in notes[0]
+    ideal = tl.simulate(one, progress=False).summary()["final"]["e_x"]
+    assert table.iloc[1]["final.e_x"] == pytest.approx(ideal, rel=1e-9)
+
+
+def test_a_sweep_of_a_knob_the_scenario_does_not_set_names_it():
+    sc = _paper(duration=0.2).replace(sweep={"vehicle": {"thrust_max": VEHICLE_SWEEP[
+        "thrust_max"]}})
+    with pytest.raises(tl.ScenarioError, match=r"sweep.vehicle.thrust_max: the scenario has no "
+                                               r"vehicle.thrust_max") as e:
+        tl.simulate_batch(sc, 4, progress=False)
+    assert e.value.field == "sweep.vehicle.thrust_max"
 
 
 def test_plant_and_mujoco_refuse_a_vehicle_and_the_controller_ignores_it():

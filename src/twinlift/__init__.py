@@ -57,6 +57,7 @@ _LAZY: dict[str, str] = {
     "load_sweep": "twinlift.sweep",
     "certify": "twinlift.analysis",  # SciPy's optimisers
     "disturbance_study": "twinlift.analysis",
+    "robustness_study": "twinlift.analysis",
 }
 #: public submodules reached as attributes (matplotlib)
 _LAZY_MODULES: dict[str, str] = {"plots": "twinlift.viz.plots"}

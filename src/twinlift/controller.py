@@ -26,6 +26,7 @@ import numpy as np
 from numba import njit
 
 from twinlift.control.attitude import desired_attitude
+from twinlift.engine.estimator import EST_SIZE
 from twinlift.engine.plants import full_commands
 from twinlift.engine.structs import Model, Options, Workspace
 from twinlift.errors import ScenarioError
@@ -79,6 +80,7 @@ def _control_rows(pf, pi, ctrl, X, ref, mem, n_history, dt, at_sample, out):
     act_queue = np.zeros((1, 2, CMD_SIZE))
     act_state = np.zeros((3, 2, CMD_SIZE))
     act_count = np.zeros(1, dtype=np.int64)
+    estimate = np.zeros(EST_SIZE)  # unused: the controller ignores [sensors] and [estimator]
     for r in range(X.shape[0]):
         m = mem[r]
         ws = Workspace(m[_M_XM:_M_XM + 24], m[_M_CABLES:_M_CABLES + 4].reshape((2, 2)),
@@ -89,7 +91,7 @@ def _control_rows(pf, pi, ctrl, X, ref, mem, n_history, dt, at_sample, out):
                        m[_M_HISTORY:_M_HISTORY + 36].reshape((2, 2, 3, 3)),
                        n_history[r:r + 1], slopes, scratch, scratch,
                        out[r, _O_ERR:_O_ERR + 8], dist_local, given, attitudes, act_queue,
-                       act_state, act_count)
+                       act_state, act_count, estimate)
         x = X[r]
         o = out[r]
         if not at_sample:  # the law computes the error norms at control instants only
@@ -238,9 +240,10 @@ class Controller:
         from twinlift.engine.compile import compile_scenario
         from twinlift.engine.controllers import uses_reduced_plant
 
-        if scenario.vehicle.active or scenario.sensors.active:
-            # the vehicle and the sensors are the plant's: the law runs on the state it is given
-            scenario = scenario.replace({"vehicle": {}, "sensors": {}})
+        if scenario.vehicle.active or scenario.sensors.active or scenario.estimator.active:
+            # the vehicle, the sensors and the estimator are the loop's: the law runs on the
+            # state it is given
+            scenario = scenario.replace({"vehicle": {}, "sensors": {}, "estimator": {}})
         prep = compile_scenario(scenario, warn=False)
         self._kernel = _kernel_for(getattr(prep, "controller", "geometric"))
         self.scenario = scenario

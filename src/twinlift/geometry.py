@@ -78,8 +78,13 @@ def tangent(q, v):
 
 @njit(cache=True)
 def unit(a):
-    """``a / |a|`` (no check: callers guard |a| > 0)."""
-    return scale(1.0 / norm(a), a)
+    """``a / |a|``; NaN for the zero vector, which has no direction (a run that reaches one,
+    e.g. a desired attitude from a vanishing thrust, stops at the next non-finite check instead
+    of raising ZeroDivisionError out of the compiled loop)."""
+    n = norm(a)
+    if n == 0.0:
+        return (np.nan, np.nan, np.nan)
+    return scale(1.0 / n, a)
 
 
 # ----------------------------------------------------------------------------------------------

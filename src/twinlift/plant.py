@@ -55,6 +55,11 @@ class Plant:
                 "sensors: tl.Plant is the plant only; the measurement belongs to the loop you "
                 "write (tl.simulate and tl.simulate_batch run [sensors], docs/vehicle.md)",
                 field="sensors")
+        if scenario.estimator.active:
+            raise ScenarioError(
+                "estimator: tl.Plant is the plant only; an estimator belongs to the loop you "
+                "write (tl.simulate and tl.simulate_batch run [estimator], docs/vehicle.md)",
+                field="estimator")
         if integrator is not None:
             _check_step_method(integrator)
         # a scenario's own rk4/radau/lsoda leaves initial_state and rhs usable; step says why not

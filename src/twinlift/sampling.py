@@ -29,6 +29,15 @@ random inputs are drawn (plain random or Latin hypercube, seeded)::
     [sweep.disturbance]
     seeds = "per-sample"      # each sample its own realisation of the random channels
 
+    [sweep.vehicle.motor_time_constant]   # any scalar [vehicle] knob, around its value
+    distribution = "uniform"
+    low = 0.0
+    high = 0.04
+
+    [sweep.sensors]
+    noise_scale = { distribution = "uniform", low = -1.0, high = 1.0 }  # scale 1 + d: 0 .. 2
+    seeds = "per-sample"      # each sample its own measurement noise
+
 :func:`draw_samples` turns a spec, a number of samples and a seed into a
 :class:`pandas.DataFrame` of the exact values (one row per sample, columns named below); the same
 ``(spec, n, seed)`` always gives the same table, bit for bit, on any machine. That table is stored
@@ -50,7 +59,15 @@ Sample columns
 ``disturbance.<channel>.bound``
     the bound (N) of a random disturbance channel;
 ``disturbance.seed``
-    the seed of the sample's random-disturbance realisation (see :mod:`twinlift.batch`).
+    the seed of the sample's random-disturbance realisation (see :mod:`twinlift.batch`);
+``vehicle.<knob>``
+    a ``[vehicle]`` knob (:data:`VEHICLE_KNOBS`; ``delay`` rounded to whole plant steps,
+    ``control_rate`` to a divisor of the plant rate);
+``sensors.<channel>.noise``, ``sensors.<channel>.bias``
+    the noise and bias stds of a measured channel: the scenario's times the sample's scale;
+``sensors.seed``
+    the seed of the sample's measurement noise and bias (with ``[sensors]``, per sample unless
+    ``[sweep.sensors] seeds = "shared"``).
 
 Unit draws ``u ∈ [0, 1)`` come from ``numpy.random.default_rng(seed)`` (``method = "random"``) or
 from ``scipy.stats.qmc.LatinHypercube`` seeded the same way (``method = "lhs"``); each random
@@ -71,11 +88,14 @@ from pydantic import Field, StrictBool, model_validator
 
 from twinlift.disturbances import counter_key, counter_uniform, splitmix64  # noqa: F401
 from twinlift.errors import ScenarioError
-from twinlift.layout import GAIN_FIELDS, PARAM_FIELDS
+from twinlift.layout import GAIN_FIELDS, PARAM_FIELDS, SENSOR_CHANNELS
 from twinlift.params import Frozen, NonNegativeReal, PositiveReal, Real
 
 #: physical parameters that must stay > 0 (g may be 0)
 _POSITIVE_PARAMS = ("m_Q", "m_r", "L_r", "L_c", "J_r")
+#: the scalar ``[vehicle]`` fields a batch may vary per sample (``moment_max``, a 3-vector: not)
+VEHICLE_KNOBS = ("thrust_min", "thrust_max", "max_tilt", "motor_time_constant", "control_rate",
+                 "delay")
 #: disturbance channels, in the order of twinlift.disturbances.CHANNELS
 DISTURBANCE_CHANNELS = ("rod_force", "rod_torque", "cable_1", "cable_2")
 _AXES = ("x", "y", "z")
@@ -192,6 +212,31 @@ class DisturbanceVariations(Frozen):
     cable_2: Perturbation | None = None
 
 
+class VehicleVariations(Frozen):
+    """Perturbations of the scalar ``[vehicle]`` knobs around the scenario's values.
+
+    ``delay`` is rounded to a whole number of plant steps and ``control_rate`` to the nearest
+    rate that divides the plant rate (the values the table holds are the rounded ones); the
+    perturbed knob needs a value in the scenario (``thrust_max``, ``max_tilt`` and
+    ``control_rate`` have none by default)."""
+
+    thrust_min: Perturbation | None = None
+    thrust_max: Perturbation | None = None
+    max_tilt: Perturbation | None = None
+    motor_time_constant: Perturbation | None = None
+    control_rate: Perturbation | None = None
+    delay: Perturbation | None = None
+
+
+class SensorVariations(Frozen):
+    """The measurement noise of the samples: a common scale and the seeds."""
+
+    noise_scale: Perturbation | None = Field(
+        None, description="every noise and bias std of [sensors] times 1 + d")
+    seeds: Literal["per-sample", "shared"] = Field(
+        "per-sample", description="each sample its own noise realisation, or the scenario's")
+
+
 class SweepSpec(Frozen):
     """What varies across the scenarios of a batch or sweep, and how it is drawn."""
 
@@ -204,6 +249,8 @@ class SweepSpec(Frozen):
     gains: GainVariations = GainVariations()
     initial: InitialVariations = InitialVariations()
     disturbance: DisturbanceVariations = DisturbanceVariations()
+    vehicle: VehicleVariations = VehicleVariations()
+    sensors: SensorVariations = SensorVariations()
     settle_fraction: PositiveReal = Field(
         0.02, description="settling: |z| <= settle_fraction * max |z| for good")
     tolerance: PositiveReal = Field(
@@ -229,6 +276,11 @@ class SweepSpec(Frozen):
         for channel in DISTURBANCE_CHANNELS:
             if getattr(self.disturbance, channel) is not None:
                 out.append((f"disturbance.{channel}.bound", 1))
+        for knob in VEHICLE_KNOBS:
+            if getattr(self.vehicle, knob) is not None:
+                out.append((f"vehicle.{knob}", 1))
+        if self.sensors.noise_scale is not None:
+            out.append(("sensors.noise_scale", 1))
         return out
 
 
@@ -242,9 +294,18 @@ def varies(spec: SweepSpec, scenario=None) -> bool:
     seeds on a scenario with a random disturbance channel."""
     if spec.random_inputs():
         return True
-    return (scenario is not None and spec.disturbance.seeds == "per-sample"
-            and any(getattr(scenario.disturbance, c).kind == "random"
-                    for c in DISTURBANCE_CHANNELS))
+    return scenario is not None and (_per_sample_disturbance(spec, scenario)
+                                     or _per_sample_sensors(spec, scenario))
+
+
+def _per_sample_disturbance(spec: SweepSpec, scenario) -> bool:
+    return spec.disturbance.seeds == "per-sample" and any(
+        getattr(scenario.disturbance, c).kind == "random" for c in DISTURBANCE_CHANNELS)
+
+
+def _per_sample_sensors(spec: SweepSpec, scenario) -> bool:
+    return spec.sensors.seeds == "per-sample" and (scenario.sensors.active
+                                                   or spec.sensors.noise_scale is not None)
 
 
 def sweep_spec_of(scenario, spec: SweepSpec | None = None,
@@ -271,9 +332,17 @@ def sweep_spec_of(scenario, spec: SweepSpec | None = None,
     return spec
 
 
-def sample_seed(seed: int, index: int) -> int:
-    """The per-sample disturbance seed of sample ``index`` in a design seeded ``seed`` (< 2⁶³)."""
-    return int(counter_key(seed, index, 0x5EED, 0) >> np.uint64(1))
+#: stream tags of the per-sample seeds (disturbance realisation, measurement noise)
+DISTURBANCE_SEEDS = 0x5EED
+SENSOR_SEEDS = 0x5E45
+
+
+def sample_seed(seed: int, index: int, stream: int = DISTURBANCE_SEEDS) -> int:
+    """The per-sample disturbance (or, with ``stream = SENSOR_SEEDS``, measurement-noise) seed
+    of sample ``index`` in a design seeded ``seed`` (< 2⁵³: a sensors seed is stored as a
+    float64 of the vehicle array)."""
+    value = int(counter_key(seed, index, stream, 0) >> np.uint64(1))
+    return value if stream == DISTURBANCE_SEEDS else value >> 11
 
 
 # ------------------------------------------------------------------------------------------------
@@ -315,10 +384,10 @@ def _ball(u: np.ndarray, radius: float) -> np.ndarray:
 
 
 @njit(cache=True)
-def _sample_seeds(seed, n):
+def _sample_seeds(seed, n, stream, shift):
     out = np.empty(n, dtype=np.int64)
     for i in range(n):
-        out[i] = np.int64(counter_key(seed, i, 0x5EED, 0) >> np.uint64(1))
+        out[i] = np.int64((counter_key(seed, i, stream, 0) >> np.uint64(1)) >> np.uint64(shift))
     return out
 
 
@@ -372,6 +441,10 @@ def draw_samples(spec: SweepSpec, n: int | None = None, seed: int | None = None,
             offset = _ball(block, radius)
             for c, axis in enumerate(_AXES):
                 columns[f"{name}.{axis}"] = offset[:, c]
+        elif group == "vehicle":
+            columns[name] = _vehicle_values(spec, scenario, rest, block[:, 0])
+        elif group == "sensors":  # sensors.noise_scale
+            columns.update(_sensor_values(spec, scenario, block[:, 0]))
         else:  # disturbance.<channel>.bound
             channel = rest.split(".")[0]
             pert = getattr(spec.disturbance, channel)
@@ -385,14 +458,52 @@ def draw_samples(spec: SweepSpec, n: int | None = None, seed: int | None = None,
                         field=f"sweep.disturbance.{channel}")
                 nominal = ch.bound
             columns[name] = np.maximum(0.0, pert.apply(nominal, pert.transform(block[:, 0])))
-    if (scenario is not None and spec.disturbance.seeds == "per-sample"
-            and any(getattr(scenario.disturbance, c).kind == "random"
-                    for c in DISTURBANCE_CHANNELS)):
-        columns["disturbance.seed"] = _sample_seeds(seed, n)
+    if scenario is not None and _per_sample_disturbance(spec, scenario):
+        columns["disturbance.seed"] = _sample_seeds(seed, n, DISTURBANCE_SEEDS, 0)
+    if scenario is not None and _per_sample_sensors(spec, scenario):
+        columns["sensors.seed"] = _sample_seeds(seed, n, SENSOR_SEEDS, 11)
     table = pd.DataFrame(columns, index=pd.RangeIndex(n, name="sample"))
     if scenario is not None:
         check_samples(table)
     return table
+
+
+def _vehicle_values(spec: SweepSpec, scenario, knob: str, u: np.ndarray) -> np.ndarray:
+    """The column ``vehicle.<knob>`` from unit draws ``u``, rounded to what the step allows."""
+    field = f"sweep.vehicle.{knob}"
+    if scenario is None:
+        raise ScenarioError(f"sweep: vehicle.{knob} is perturbed around the scenario's value; "
+                            f"pass the scenario to draw_samples", field=field)
+    nominal = getattr(scenario.vehicle, knob)
+    if nominal is None:
+        raise ScenarioError(f"{field}: the scenario has no vehicle.{knob} to perturb; set one "
+                            f"in [vehicle]", field=field)
+    pert = getattr(spec.vehicle, knob)
+    value = np.maximum(0.0, pert.apply(float(nominal), pert.transform(u)))
+    dt = scenario.solver.dt
+    if knob == "delay":
+        value = np.round(value / dt) * dt
+    elif knob == "control_rate":
+        steps = np.maximum(1.0, np.round(1.0 / (np.maximum(value, 1e-300) * dt)))
+        value = 1.0 / (steps * dt)
+    return value
+
+
+def _sensor_values(spec: SweepSpec, scenario, u: np.ndarray) -> dict[str, np.ndarray]:
+    """The ``sensors.<channel>.noise|bias`` columns: the scenario's stds times a drawn scale."""
+    field = "sweep.sensors.noise_scale"
+    if scenario is None or not scenario.sensors.active:
+        raise ScenarioError(f"{field}: the scenario's [sensors] has no noise or bias to scale "
+                            "(pass the scenario, and give a channel a std)", field=field)
+    pert = spec.sensors.noise_scale
+    scale = np.maximum(0.0, pert.apply(1.0, pert.transform(u)))
+    out = {}
+    for channel in SENSOR_CHANNELS:
+        for kind in ("noise", "bias"):
+            std = getattr(getattr(scenario.sensors, channel), kind)
+            if std > 0.0:
+                out[f"sensors.{channel}.{kind}"] = std * scale
+    return out
 
 
 def _nominal(array, index, name):

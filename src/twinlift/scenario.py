@@ -35,7 +35,6 @@ from twinlift.layout import (
     CONTROLLER_KINDS,
     FEEDFORWARD_MODES,
     INTEGRATORS,
-    SENSOR_CHANNELS,
     STATE_FIELDS,
     STATE_SIZE,
 )
@@ -53,6 +52,12 @@ from twinlift.params import (
 )
 from twinlift.reference import ConstantAttitude, LissajousPosition, Reference
 from twinlift.sampling import SweepSpec
+from twinlift.vehicle_options import (  # noqa: F401  (SensorChannel: re-exported)
+    EstimatorOptions,
+    SensorChannel,
+    SensorOptions,
+    VehicleOptions,
+)
 
 
 class InitialState(Frozen):
@@ -232,147 +237,6 @@ class AttitudeOptions(Frozen):
         return out
 
 
-class VehicleOptions(Frozen):
-    """The vehicle between the controller and the plant (``docs/vehicle.md``; all off by
-    default: the paper's ideal vehicle, bit for bit).
-
-    The path of a command: limits (tilt of the thrust vector, thrust magnitude, body moments) →
-    the controller's own rate (commands held between updates) → a transport delay → a
-    first-order motor lag on the thrust magnitude (and, with the attitude layer, the moments).
-    Any of them makes the run hold the applied inputs over each plant step, so the integrator
-    must be ``euler`` or ``rk4-zoh``.
-    """
-
-    thrust_min: NonNegativeReal = Field(0.0, description="N; smallest thrust magnitude")
-    thrust_max: PositiveReal | None = Field(None, description="N; largest thrust magnitude")
-    max_tilt: PositiveReal | None = Field(
-        None, description="rad; largest angle of the commanded thrust from e3 (<= pi/2)")
-    moment_max: tuple[PositiveReal, PositiveReal, PositiveReal] | None = Field(
-        None, description="N m; body-moment limit per axis (attitude layer)")
-    motor_time_constant: NonNegativeReal = Field(
-        0.0, description="s; first-order lag of thrust (and moments), 0: none")
-    control_rate: PositiveReal | None = Field(
-        None, description="Hz; controller update rate, a divisor of 1/solver.dt (none: every "
-                          "step)")
-    delay: NonNegativeReal = Field(
-        0.0, description="s; computation/transport delay, a multiple of solver.dt")
-
-    @model_validator(mode="after")
-    def _limits_fit(self):
-        if self.thrust_max is not None and not self.thrust_min < self.thrust_max:
-            raise ValueError(f"thrust_min = {self.thrust_min!r} must be below thrust_max = "
-                             f"{self.thrust_max!r}")
-        if self.max_tilt is not None and self.max_tilt > math.pi / 2:
-            raise ValueError(f"max_tilt = {self.max_tilt!r} rad: allowed (0, pi/2]")
-        return self
-
-    @property
-    def active(self) -> bool:
-        """Whether any option differs from the ideal vehicle."""
-        return self != VehicleOptions()
-
-    def control_steps(self, dt: float) -> int:
-        """Plant steps per controller update (``1/(control_rate dt)``, checked integer)."""
-        if self.control_rate is None:
-            return 1
-        return _whole_steps(1.0 / self.control_rate, dt, "vehicle.control_rate",
-                            self.control_rate, "Hz", "1/solver.dt divided by a whole number")
-
-    def delay_steps(self, dt: float) -> int:
-        """Plant steps of the delay (``delay/dt``, checked integer)."""
-        return _whole_steps(self.delay, dt, "vehicle.delay", self.delay, "s",
-                            "a whole multiple of solver.dt", zero=True)
-
-    def to_array(self, dt: float) -> np.ndarray:
-        """(VEH_SIZE,) kernel options for plant step ``dt`` (s) (layout of twinlift.layout)."""
-        from twinlift.layout import (
-            V_ALPHA,
-            V_DELAY_STEPS,
-            V_F_MAX,
-            V_F_MIN,
-            V_LAG_MEAN,
-            V_M_MAX,
-            V_ON,
-            V_RATE_STEPS,
-            V_TILT_COS,
-            V_TILT_SIN,
-            VEH_SIZE,
-        )
-
-        out = np.zeros(VEH_SIZE)
-        out[V_ON] = 1.0 if self.active else 0.0
-        out[V_F_MIN] = self.thrust_min
-        out[V_F_MAX] = np.inf if self.thrust_max is None else self.thrust_max
-        if self.max_tilt is None:  # cos = -1: every direction is within the "limit"
-            out[V_TILT_COS], out[V_TILT_SIN] = -1.0, 0.0
-        else:
-            out[V_TILT_COS], out[V_TILT_SIN] = math.cos(self.max_tilt), math.sin(self.max_tilt)
-        out[V_M_MAX:V_M_MAX + 3] = np.inf if self.moment_max is None else self.moment_max
-        tau = self.motor_time_constant
-        out[V_ALPHA] = math.exp(-dt / tau) if tau > 0.0 else 0.0
-        # (τ/h)(1 − e^{−h/τ}) without cancellation: −expm1(−x)/x, x = h/τ
-        out[V_LAG_MEAN] = -math.expm1(-dt / tau) * tau / dt if tau > 0.0 else 0.0
-        out[V_RATE_STEPS] = self.control_steps(dt)
-        out[V_DELAY_STEPS] = self.delay_steps(dt)
-        return out
-
-
-class SensorChannel(Frozen):
-    """One measured quantity: white noise (a new Gaussian draw at every control instant) and
-    a constant bias (one Gaussian draw per run), each given by its standard deviation."""
-
-    noise: NonNegativeReal = Field(0.0, description="std of the white noise per axis")
-    bias: NonNegativeReal = Field(0.0, description="std of the constant bias per axis")
-
-
-class SensorOptions(Frozen):
-    """What the controller measures (``docs/vehicle.md``; all exact by default, bit for bit).
-
-    At each control instant the control law sees the reduced state with seeded Gaussian errors
-    per axis: rod centre position (m) and velocity (m/s); rod and cable directions, each turned
-    by a small random rotation (rad per tangent axis); rod and cable angular velocities (rad/s,
-    kept tangent). The recorded error norms stay those of the true state. Needs the held inputs
-    of the vehicle path (``euler`` or ``rk4-zoh``).
-    """
-
-    position: SensorChannel = Field(SensorChannel(), description="rod centre x_r, m")
-    velocity: SensorChannel = Field(SensorChannel(), description="rod centre velocity v_r, m/s")
-    rod_direction: SensorChannel = Field(SensorChannel(), description="rod direction q_r, rad")
-    rod_rate: SensorChannel = Field(SensorChannel(), description="rod angular velocity, rad/s")
-    cable_direction: SensorChannel = Field(SensorChannel(),
-                                           description="cable directions q_1, q_2, rad")
-    cable_rate: SensorChannel = Field(SensorChannel(),
-                                      description="cable angular velocities, rad/s")
-    seed: int = Field(0, ge=0, lt=2**53, description="seed of the measurement noise and bias")
-
-    @property
-    def active(self) -> bool:
-        """Whether any channel has noise or bias."""
-        return any(getattr(self, name) != SensorChannel() for name in SENSOR_CHANNELS)
-
-    def fill(self, out: np.ndarray) -> None:
-        """Write the ``V_SENSE_*`` slots of a (VEH_SIZE,) vehicle array."""
-        from twinlift.layout import V_BIAS, V_NOISE, V_SENSE_ON, V_SENSE_SEED
-
-        out[V_SENSE_ON] = 1.0 if self.active else 0.0
-        for i, name in enumerate(SENSOR_CHANNELS):
-            out[V_NOISE + i] = getattr(self, name).noise
-            out[V_BIAS + i] = getattr(self, name).bias
-        out[V_SENSE_SEED] = float(self.seed)
-
-
-def _whole_steps(interval: float, dt: float, field: str, value: float, unit: str,
-                 allowed: str, zero: bool = False) -> int:
-    """``interval/dt`` as an int when it is one to 1e-9 (relative), else ValueError naming
-    ``field`` (the scenario's validator reports it as a ScenarioError)."""
-    steps = interval / dt
-    whole = round(steps)
-    if abs(steps - whole) > 1e-9 * max(1.0, steps) or (whole < 1 and not zero):
-        raise ValueError(f"{field} = {value!r} {unit} gives {steps:.6g} plant steps (solver.dt "
-                         f"= {dt!r} s); allowed: {allowed}")
-    return int(whole)
-
-
 class Scenario(Frozen):
     """Everything that defines one closed-loop simulation. Immutable; use :meth:`replace`."""
 
@@ -389,6 +253,7 @@ class Scenario(Frozen):
     controller: ControllerOptions = ControllerOptions()
     vehicle: VehicleOptions = VehicleOptions()
     sensors: SensorOptions = SensorOptions()
+    estimator: EstimatorOptions = EstimatorOptions()
     disturbance: Disturbance = Disturbance()
     solver: SolverOptions = SolverOptions()
     sweep: SweepSpec | None = None
@@ -405,7 +270,8 @@ class Scenario(Frozen):
             raise ValueError(f"solver.integrator = {self.solver.integrator!r} does not support "
                              "the attitude layer (its desired rates are backward differences of "
                              "samples); use rk4, or attitude.enabled = false")
-        for table, on in (("vehicle", self.vehicle.active), ("sensors", self.sensors.active)):
+        for table, on in (("vehicle", self.vehicle.active), ("sensors", self.sensors.active),
+                          ("estimator", self.estimator.active)):
             if on and self.solver.integrator not in ("euler", "rk4-zoh"):
                 raise ValueError(f"solver.integrator = {self.solver.integrator!r} with [{table}]"
                                  ": the vehicle holds its inputs over each step; allowed: "

@@ -3,8 +3,11 @@
 * :mod:`twinlift.analysis.lyapunov` — ``P_lower``, ``P_upper``, the 8×8 ``W`` of
   ``docs/equations.md`` §7 (and the paper's block form), the constants, conditions 1–3, rates,
   the ultimate bound of Theorem 6.1, ``V`` along a run, and the SciPy searches;
-* :mod:`twinlift.analysis.certify` — :func:`certify` (``twinlift certify``) and
-  :func:`disturbance_study` (``twinlift disturb``: Theorem 6.1 against simulation).
+* :mod:`twinlift.analysis.certify` — :func:`certify` (``twinlift certify``);
+* :mod:`twinlift.analysis.robustness` — :func:`robustness_study` (``twinlift robustness``:
+  the vehicle knobs one at a time, their curves and convergence limits);
+* :mod:`twinlift.analysis.disturbance_bound` — :func:`disturbance_study` (``twinlift
+  disturb``: Theorem 6.1 against simulation).
 """
 
 from __future__ import annotations
@@ -13,11 +16,10 @@ from twinlift.analysis.certify import (
     CertificateReport,
     SearchReport,
     certify,
-    disturbance_study,
     initial_lyapunov,
     shrink_initial_errors,
-    write_disturbance_study,
 )
+from twinlift.analysis.disturbance_bound import disturbance_study, write_disturbance_study
 from twinlift.analysis.lyapunov import (
     BETA,
     Z_NAMES,
@@ -48,6 +50,7 @@ from twinlift.analysis.lyapunov import (
     trajectory_terms,
     ultimate_bound,
 )
+from twinlift.analysis.robustness import robustness_study, write_robustness
 
 __all__ = [
     "BETA",
@@ -80,9 +83,11 @@ __all__ = [
     "make_constants",
     "optimise_free_constants",
     "paper_W",
+    "robustness_study",
     "search_gains",
     "shrink_initial_errors",
     "trajectory_terms",
     "ultimate_bound",
     "write_disturbance_study",
+    "write_robustness",
 ]

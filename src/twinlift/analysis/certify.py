@@ -23,23 +23,19 @@ The report is a frozen :class:`CertificateReport`; ``.as_dict()`` is its JSON.
 
 from __future__ import annotations
 
-import json
 import math
 import warnings
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from twinlift.analysis.lyapunov import (
-    Z_NAMES,
     Certificate,
     Domain,
     FreeConstants,
     ScaleSearch,
     TrajectoryTerms,
-    certified_levels,
     domain_constants,
     evaluate_certificate,
     gains_array,
@@ -49,7 +45,6 @@ from twinlift.analysis.lyapunov import (
     optimise_free_constants,
     trajectory_terms,
     trajectory_terms_from_states,
-    ultimate_bound,
 )
 from twinlift.control.geometric import control_terms
 from twinlift.engine.compile import project_initial_state
@@ -63,7 +58,8 @@ from twinlift.scenario import Scenario
 # ==============================================================================================
 
 
-def _simulate(scenario: Scenario, **overrides):
+def simulate_noting_projection(scenario: Scenario, **overrides):
+    """``(simulate(scenario, **overrides), notes)``: the projection warnings become notes."""
     from twinlift.simulate import simulate
 
     with warnings.catch_warnings(record=True) as caught:
@@ -156,7 +152,8 @@ def _initial_lyapunov_fn(scenario: Scenario, gains: Any):
     return lambda free: float(lyapunov_function(terms, gains, free)["V"][0])
 
 
-def _num(v):
+def json_number(v):
+    """``float(v)`` for a JSON report, or None when it is absent or not finite."""
     if v is None:
         return None
     v = float(v)
@@ -168,19 +165,19 @@ def _trajectory_measurements(terms: TrajectoryTerms, V: np.ndarray, cert: Certif
     """Measured decay of V and |z| along a run, against the certificate's rate and domain."""
     t = terms.t
     z = np.linalg.norm(terms.z, axis=1)
-    out = {"V0": _num(V[0]), "V_final": _num(V[-1]), "z0": _num(z[0]), "z_final": _num(z[-1]),
-           "t_final": _num(t[-1])}
+    out = {"V0": json_number(V[0]), "V_final": json_number(V[-1]), "z0": json_number(z[0]),
+           "z_final": json_number(z[-1]), "t_final": json_number(t[-1])}
     if t[-1] > 0 and V[0] > 0 and V[-1] > 0:
-        out["rate_measured"] = _num(math.log(V[0] / V[-1]) / t[-1])
+        out["rate_measured"] = json_number(math.log(V[0] / V[-1]) / t[-1])
     else:
         out["rate_measured"] = None
     if cert.decays:
         # worst ratio of V(t) to the certified envelope V(0) exp(-rate t) (≤ 1 if it holds)
-        out["V_over_envelope_max"] = _num(np.max(V / (V[0] * np.exp(-cert.rate_V * t))))
-        out["z_over_transient_bound_max"] = _num(np.max(z / cert.transient_bound(z[0], t)))
+        out["V_over_envelope_max"] = json_number(np.max(V / (V[0] * np.exp(-cert.rate_V * t))))
+        out["z_over_transient_bound_max"] = json_number(np.max(z / cert.transient_bound(z[0], t)))
     if domain is not None:
         inside = domain.contains(terms.z, terms.psi, rtol=1e-9)
-        out["fraction_in_domain"] = _num(inside.mean())
+        out["fraction_in_domain"] = json_number(inside.mean())
     return out
 
 
@@ -259,12 +256,12 @@ class SearchReport:
         cert = self.certificate
         return {
             "template": self.template.as_dict(),
-            "scale": _num(self.scale.scale),
-            "bracket": [_num(v) for v in self.scale.bracket],
+            "scale": json_number(self.scale.scale),
+            "bracket": [json_number(v) for v in self.scale.bracket],
             "evaluations": int(self.scale.evaluations),
             "gains": dict(self.scale.gains),
             "certificate": None if cert is None else cert.as_dict(),
-            "sigma": _num(self.sigma),
+            "sigma": json_number(self.sigma),
             "own_start": self.own_start,
             "certified_start": self.certified_start,
         }
@@ -307,17 +304,17 @@ class CertificateReport:
                        reasons=[{"name": "simulation", "message": self.failure}])
             out["visited"] = None
         out["visited_paper_W"] = None if self.visited_paper is None else {
-            "lambda_W": _num(self.visited_paper.lambda_W),
+            "lambda_W": json_number(self.visited_paper.lambda_W),
             "certified": self.visited_paper.certified,
             "free_constants": self.visited_paper.free.as_dict()}
         out["measured"] = self.measured
         if self.region is not None:
             r = self.region
             out["region"] = {
-                "scale": _num(r.scale), "bracket": [_num(b) for b in r.bracket],
+                "scale": json_number(r.scale), "bracket": [json_number(b) for b in r.bracket],
                 "certificate": None if r.certificate is None or not r.scale
                 else r.certificate.as_dict(),
-                "V0": _num(self.region_V0),
+                "V0": json_number(self.region_V0),
                 "initial_state_certified": bool(
                     r.scale and self.region_V0 is not None and r.certificate is not None
                     and self.region_V0 < r.certificate.level),
@@ -453,7 +450,8 @@ def _run_summary(result, terms: TrajectoryTerms | None = None, V=None, cert=None
         out.update(_trajectory_measurements(terms, V, cert, domain))
     else:
         z = np.linalg.norm(result.error_array, axis=1)
-        out.update(z0=_num(z[0]) if z.size else None, z_final=_num(z[-1]) if z.size else None)
+        out.update(z0=json_number(z[0]) if z.size else None,
+                   z_final=json_number(z[-1]) if z.size else None)
     if result.t.size:
         z = np.linalg.norm(result.error_array, axis=1)
         out["converged"] = bool(result.ok and z[-1] < 1e-2 * max(z[0], 1e-12))
@@ -487,7 +485,7 @@ def certify(scenario: Scenario, domain: Domain | str | dict | None = None, searc
     params = scenario.params.to_array()
     gains = gains_dict(scenario.gains)
 
-    result, notes = _simulate(scenario)
+    result, notes = simulate_noting_projection(scenario)
     if result.t.size < 2:
         return CertificateReport(scenario.name, result.status, result.failure_message()
                                  or "no samples recorded", tuple(notes), None, None, {}, None,
@@ -545,10 +543,10 @@ def _search(scenario: Scenario, template: Domain, ref, s_known, tol,
     searched = scenario.replace({"gains": g}, name=f"{scenario.name}-searched")
 
     # 1. the searched gains from the scenario's own initial state (not necessarily certified)
-    res_own, _ = _simulate(searched)
+    res_own, _ = simulate_noting_projection(searched)
     own = _run_summary(res_own)
     V0_own = initial_lyapunov(searched, g, cert.free)
-    own.update(V0=_num(V0_own), inside_certified_level=bool(V0_own < cert.level))
+    own.update(V0=json_number(V0_own), inside_certified_level=bool(V0_own < cert.level))
 
     # 2. initial errors shrunk until V(0) < level/2, simulated with continuous control (rk4): the
     #    certificate applies, so the run must stay in the certified domain and decay at its rate
@@ -562,175 +560,15 @@ def _search(scenario: Scenario, template: Domain, ref, s_known, tol,
         V0 = initial_lyapunov(start, g, cert.free)
     certified_start: dict[str, Any] = {}
     if V0 < 0.5 * cert.level:
-        res, _ = _simulate(start, integrator="rk4")
+        res, _ = simulate_noting_projection(start, integrator="rk4")
         terms = trajectory_terms(res)
         V = lyapunov_function(terms, g, cert.free)["V"]
         certified_start = _run_summary(res, terms, V, cert, cert.domain)
-        certified_start["V0_over_level"] = _num(V0 / cert.level)
+        certified_start["V0_over_level"] = json_number(V0 / cert.level)
     else:
         sigma = None
     return SearchReport(template, found, cert, own, certified_start, sigma)
 
 
-# ==============================================================================================
-# Theorem 6.1 against simulation: the disturbance study (issue 4, part 5)
-# ==============================================================================================
-
-#: channel groups of the study (names of twinlift.disturbances.CHANNELS)
-STUDY_CHANNELS = {
-    "cables": ("cable_1", "cable_2"),
-    "rod_force": ("rod_force",),
-    "rod_torque": ("rod_torque",),
-    "all": ("rod_force", "rod_torque", "cable_1", "cable_2"),
-}
-
-
-def _disturbed(scenario: Scenario, channels: tuple[str, ...], level: float) -> Scenario:
-    """The scenario with the given channels at bound ``level`` (N). A channel the scenario already
-    configures keeps its kind and shape; otherwise it is random piecewise-constant (hold 0.5 s,
-    one seed per channel)."""
-    changes: dict[str, Any] = {}
-    for i, name in enumerate(channels):
-        current = getattr(scenario.disturbance, name)
-        if current.kind == "none":
-            changes[f"disturbance.{name}"] = {"kind": "random", "bound": float(level),
-                                              "hold": 0.5, "seed": 11 + i}
-        else:
-            changes[f"disturbance.{name}.bound"] = float(level)
-    return scenario.replace(changes, name=f"{scenario.name}-disturbed-{level:g}")
-
-
-def _tail(terms: TrajectoryTerms, mask: np.ndarray) -> TrajectoryTerms:
-    return TrajectoryTerms(t=terms.t[mask], vectors=terms.vectors[mask], psi=terms.psi[mask],
-                           dots=terms.dots[mask], cable_force=terms.cable_force[mask],
-                           cable_rate=terms.cable_rate[mask], reference=terms.reference)
-
-
-def disturbance_study(scenario: Scenario, levels, channels: str = "cables", *,
-                      tail: float = 0.25, integrator: str = "rk4") -> dict[str, Any]:
-    """Ultimate error under bounded disturbances against the bound of Theorem 6.1.
-
-    For each level δ (N) the chosen channels get ``|Δ| ≤ δ`` (:func:`_disturbed`), the scenario
-    is simulated (``integrator``, default ``rk4``: continuous control, so that the Euler O(h)
-    error floor does not mix with the disturbance), and over the last ``tail`` fraction of the
-    run:
-
-    * the measured ultimate error ``max |z|``;
-    * the a-posteriori certificate of that part of the run (visited domain, constants measured
-      on it, free constants maximising λ_W) and, where ``λ_W > 0``, Theorem 6.1 with the applied
-      bounds: ``E`` (:func:`~twinlift.analysis.lyapunov.disturbance_vector`), ``d_1`` and
-      ``limsup |z| ≤ (|E|/λ_W)√(λ_max(P_upper)/λ_min(P_lower))``; ``V`` decreases wherever
-      ``V > d_1``, so on the tail ``V ≤ max(V(t_0), d_1)`` (reported as ``V_tail_start/d_1``);
-    * ``conservativeness = bound / measured``, and the log–log slope of measured error vs level
-      (1 for a linear response);
-    * ``inside_domain``: whether ``{V ≤ d_1}`` fits in the tail's domain (below its certified
-      level, :func:`~twinlift.analysis.lyapunov.certified_levels`), which Theorem 6.1 needs to be
-      self-consistent; a bound far above the measured error is still an upper bound, but a
-      bound outside the domain certifies nothing by itself.
-
-    The §6 model adds ``Δq_j/(m_Q L_c)`` to ``ė_ωj`` only; on the reduced plant a cable
-    disturbance does exactly that (it is perpendicular to the cable and does not change the
-    tensions), so for ``channels="cables"`` the comparison is exact. A rod force or torque on
-    the reduced plant also changes the cable tensions and the rod accelerations the cable loop
-    predicts, so the effective disturbances of the error equations differ from the applied ones
-    (see ``docs/certificates.md``); the bound is then reported with the applied bounds as ``E``.
-    """
-    if channels not in STUDY_CHANNELS:
-        raise ScenarioError(f"channels = {channels!r}: allowed: {', '.join(STUDY_CHANNELS)}",
-                            field="channels")
-    levels = [float(v) for v in levels]
-    if not levels or any(not (v >= 0.0 and math.isfinite(v)) for v in levels):
-        raise ScenarioError(f"levels = {levels!r}: need one or more finite numbers >= 0 (N)",
-                            field="levels")
-    if not 0.0 < tail < 1.0:
-        raise ScenarioError(f"tail = {tail!r}: must lie in (0, 1)", field="tail")
-    names = STUDY_CHANNELS[channels]
-    params = scenario.params.to_array()
-    gains = gains_dict(scenario.gains)
-    rows = []
-    for level in levels:
-        sc = _disturbed(scenario, names, level)
-        result, _ = _simulate(sc, integrator=integrator)
-        row: dict[str, Any] = {"level": level, "status": result.status,
-                               "failure": result.failure_message() or None}
-        if result.t.size < 4:
-            rows.append(row)
-            continue
-        terms = trajectory_terms(result)
-        t0 = (1.0 - tail) * result.t[-1]
-        sub = _tail(terms, result.t >= t0)
-        z = np.linalg.norm(sub.z, axis=1)
-        row.update(tail_start=_num(sub.t[0]), ultimate_z=_num(z.max()),
-                   ultimate={k: _num(v) for k, v in zip(Z_NAMES, sub.z.max(axis=0),
-                                                          strict=True)})
-        const = sub.measured_constants(params)
-        fc = optimise_free_constants(gains, const, restarts=2)
-        cert = evaluate_certificate(gains, fc.free, sub.visited_domain(), const,
-                                    mode="trajectory")
-        row.update(lambda_W=_num(cert.lambda_W), tail_domain=cert.domain.as_dict())
-        bounds = sc.disturbance.bounds
-        if cert.decays:
-            lv = certified_levels(gains, fc.free, cert.domain)
-            ub = ultimate_bound(cert, params, bounds["rod_force"], bounds["rod_torque"],
-                                bounds["cable_1"], bounds["cable_2"])
-            V = lyapunov_function(sub, gains, fc.free)["V"]
-            row.update(bound_z=_num(ub.z_limsup), d_1=_num(ub.d_1), E=ub.as_dict()["E"],
-                       V_tail_start_over_d_1=_num(V[0] / ub.d_1) if ub.d_1 > 0 else None,
-                       V_tail_max_over_d_1=_num(V.max() / ub.d_1) if ub.d_1 > 0 else None,
-                       holds=bool(z.max() <= ub.z_limsup),
-                       # Theorem 6.1 proper needs the ultimate set {V <= d_1} inside the domain
-                       # whose constants were used: below the domain's certified level
-                       inside_domain=bool(ub.d_1 < min(min(lv[0]), min(lv[1].values()))),
-                       conservativeness=_num(ub.z_limsup / z.max()) if z.max() > 0 else None)
-        else:
-            row.update(bound_z=None, holds=None,
-                       note="lambda_W <= 0 on the tail: Theorem 6.1 gives no bound here")
-        rows.append(row)
-    measured = [(r["level"], r.get("ultimate_z")) for r in rows
-                if r.get("ultimate_z") and r["level"] > 0]
-    slope = None
-    if len(measured) >= 2:
-        x, y = np.log([m[0] for m in measured]), np.log([m[1] for m in measured])
-        slope = float(np.polyfit(x, y, 1)[0])
-    return {"scenario": scenario.name, "channels": list(names), "integrator": integrator,
-            "tail": tail, "levels": rows, "slope": slope,
-            "exact_model": channels == "cables",
-            "all_hold": all(r.get("holds") is not False for r in rows)}
-
-
-def write_disturbance_study(study: dict[str, Any], out: str | Path) -> dict[str, Path]:
-    """``disturbance_study.json`` and ``disturbance_study.{png,pdf}`` (log–log: measured
-    ultimate |z| and the Theorem 6.1 bound against the level) into ``out``."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    paths = {"json": out / "disturbance_study.json"}
-    paths["json"].write_text(json.dumps(study, indent=2, allow_nan=False) + "\n")
-    rows = [r for r in study["levels"] if r.get("ultimate_z") and r["level"] > 0]
-    fig = Figure(figsize=(6.0, 4.2), layout="constrained")
-    FigureCanvasAgg(fig)
-    ax = fig.add_subplot(1, 1, 1)
-    if rows:
-        lv = [r["level"] for r in rows]
-        ax.loglog(lv, [r["ultimate_z"] for r in rows], "o-", label="measured max |z| (tail)")
-        b = [(r["level"], r["bound_z"]) for r in rows if r.get("bound_z")]
-        if b:
-            ax.loglog(*zip(*b, strict=True), "s--", label="Theorem 6.1 bound")
-    ax.set_xlabel("disturbance bound (N) on " + ", ".join(study["channels"]))
-    ax.set_ylabel("ultimate error |z| over the tail\n(z = all eight errors, mixed units)")
-    slope = study.get("slope")
-    ax.set_title(f"{study['scenario']}: ultimate error vs disturbance"
-                 + (f" (slope {slope:.2f})" if slope is not None else ""))
-    ax.grid(True, which="both", alpha=0.3)
-    if ax.get_lines():
-        ax.legend()
-    for ext in ("png", "pdf"):
-        paths[ext] = out / f"disturbance_study.{ext}"
-        fig.savefig(paths[ext], dpi=130, bbox_inches="tight")
-    return paths
-
-
-__all__ = ["STUDY_CHANNELS", "CertificateReport", "SearchReport", "certify", "disturbance_study",
-           "initial_lyapunov", "shrink_initial_errors", "write_disturbance_study"]
+__all__ = ["CertificateReport", "SearchReport", "certify", "initial_lyapunov",
+           "shrink_initial_errors"]

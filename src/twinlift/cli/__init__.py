@@ -56,6 +56,8 @@ COMMAND_TABLE: tuple[Command, ...] = (
             "CSV files of a run archive"),
     Command("compare", "twinlift.cli.compare", "add_compare_parser", "cmd_compare",
             "controllers side by side: tracking, thrust, tension, robustness (docs/compare.md)"),
+    Command("robustness", "twinlift.cli.robustness", "add_robustness_parser", "cmd_robustness",
+            "motor lag, delay, control rate, thrust limit, noise: curves and limits"),
 )
 
 

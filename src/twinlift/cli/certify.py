@@ -1,5 +1,6 @@
 """``twinlift certify`` and ``twinlift disturb``: the Theorem 4.1 certificate and the Theorem 6.1
-disturbance study of a scenario (the library: :mod:`twinlift.analysis.certify`)."""
+disturbance study of a scenario (the library: :mod:`twinlift.analysis.certify`,
+:mod:`twinlift.analysis.disturbance_bound`)."""
 
 from __future__ import annotations
 
@@ -8,9 +9,9 @@ import json
 import sys
 from pathlib import Path
 
-from twinlift.analysis.certify import (
+from twinlift.analysis.certify import certify
+from twinlift.analysis.disturbance_bound import (
     STUDY_CHANNELS,
-    certify,
     disturbance_study,
     write_disturbance_study,
 )

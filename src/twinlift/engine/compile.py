@@ -64,11 +64,18 @@ def project_initial_state(x0: np.ndarray, warn: bool = True,
 
 
 def vehicle_array(sc: Scenario) -> np.ndarray:
-    """``Model.vehicle`` (VEH_SIZE,): ``[vehicle]`` and ``[sensors]`` for the step of ``sc``;
-    ``V_ON`` when either differs from the ideal (the held-input path of the vehicle)."""
-    out = sc.vehicle.to_array(sc.solver.dt)
-    sc.sensors.fill(out)
-    out[V_ON] = 1.0 if (sc.vehicle.active or sc.sensors.active) else 0.0
+    """``Model.vehicle`` (VEH_SIZE,): ``[vehicle]``, ``[sensors]`` and ``[estimator]`` for the
+    step of ``sc``; ``V_ON`` when any differs from the ideal (the held-input path of the
+    vehicle)."""
+    return vehicle_array_of(sc.vehicle, sc.sensors, sc.estimator, sc.solver.dt)
+
+
+def vehicle_array_of(vehicle, sensors, estimator, dt: float) -> np.ndarray:
+    """``Model.vehicle`` (VEH_SIZE,) of the three tables for plant step ``dt`` (s)."""
+    out = vehicle.to_array(dt)
+    sensors.fill(out)
+    estimator.fill(out, sensors, dt * vehicle.control_steps(dt))
+    out[V_ON] = 1.0 if (vehicle.active or sensors.active or estimator.active) else 0.0
     return out
 
 

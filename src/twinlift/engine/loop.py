@@ -216,12 +216,12 @@ def _run_loop(model, opts, sig, X, k_start, k_stop, ws, out, carry, events):
 # =============================================================================================
 
 
-def _row(model0, opts, sig0, i, X0, p_plant, p_ctrl, gains, cable, sample_seed, bound,
-         settle_fraction, tolerance, trace_slot, trace_every, tr_state, tr_err, tr_tension,
-         tr_thrust, metrics, imetrics):
+def _row(model0, opts, sig0, i, X0, p_plant, p_ctrl, gains, cable, vehicle, sample_seed,
+         bound, settle_fraction, tolerance, trace_slot, trace_every, tr_state, tr_err,
+         tr_tension, tr_thrust, metrics, imetrics):
     m = model0
     model = Model(m.plant, m.attitude_on, m.tension_only, p_plant[i], p_ctrl[i], gains[i],
-                  m.ff_mode, cable[i, 0], cable[i, 1], m.att, m.J_Q, m.ctrl, m.vehicle)
+                  m.ff_mode, cable[i, 0], cable[i, 1], m.att, m.J_Q, m.ctrl, vehicle[i])
     g = sig0
     sig = Signals(g.xd, g.qd, g.dist, g.stride, g.random, g.hold, bound[i], g.channel_seed,
                   sample_seed[i])
@@ -242,23 +242,23 @@ def _row(model0, opts, sig0, i, X0, p_plant, p_ctrl, gains, cable, sample_seed, 
     finish_metrics(acc, carry, opts.dt, status, metrics[i], imetrics[i])
 
 
-def _rows_parallel(model0, opts, sig0, X0, p_plant, p_ctrl, gains, cable, sample_seed, bound,
-                   settle_fraction, tolerance, trace_slot, trace_every, tr_state, tr_err,
+def _rows_parallel(model0, opts, sig0, X0, p_plant, p_ctrl, gains, cable, vehicle, sample_seed,
+                   bound, settle_fraction, tolerance, trace_slot, trace_every, tr_state, tr_err,
                    tr_tension, tr_thrust, metrics, imetrics):
     for i in prange(X0.shape[0]):
         # the row index as int64, as in _rows_serial (a prange index is uint64): one _row
-        row_kernel(model0, opts, sig0, np.int64(i), X0, p_plant, p_ctrl, gains, cable,
+        row_kernel(model0, opts, sig0, np.int64(i), X0, p_plant, p_ctrl, gains, cable, vehicle,
                    sample_seed, bound, settle_fraction, tolerance, trace_slot, trace_every,
                    tr_state, tr_err, tr_tension, tr_thrust, metrics, imetrics)
 
 
-def _rows_serial(model0, opts, sig0, X0, p_plant, p_ctrl, gains, cable, sample_seed, bound,
-                 settle_fraction, tolerance, trace_slot, trace_every, tr_state, tr_err,
+def _rows_serial(model0, opts, sig0, X0, p_plant, p_ctrl, gains, cable, vehicle, sample_seed,
+                 bound, settle_fraction, tolerance, trace_slot, trace_every, tr_state, tr_err,
                  tr_tension, tr_thrust, metrics, imetrics):
     for i in range(X0.shape[0]):
-        row_kernel(model0, opts, sig0, i, X0, p_plant, p_ctrl, gains, cable, sample_seed, bound,
-                   settle_fraction, tolerance, trace_slot, trace_every, tr_state, tr_err,
-                   tr_tension, tr_thrust, metrics, imetrics)
+        row_kernel(model0, opts, sig0, i, X0, p_plant, p_ctrl, gains, cable, vehicle,
+                   sample_seed, bound, settle_fraction, tolerance, trace_slot, trace_every,
+                   tr_state, tr_err, tr_tension, tr_thrust, metrics, imetrics)
 
 
 # =============================================================================================
@@ -308,17 +308,19 @@ def _rows_kernel(plant, parallel):
     return bound_copy(_rows_serial, plant.name, row_kernel=row)
 
 
-def run_rows(plant, model0, opts, sig0, X0, p_plant, p_ctrl, gains, cable, sample_seed, bound,
-             settle_fraction, tolerance, trace_slot, trace_every, traces, metrics, imetrics, *,
-             parallel=True):
+def run_rows(plant, model0, opts, sig0, X0, p_plant, p_ctrl, gains, cable, vehicle, sample_seed,
+             bound, settle_fraction, tolerance, trace_slot, trace_every, traces, metrics,
+             imetrics, *, parallel=True):
     """Every row ``i`` of the (N, ·) inputs through the loop of ``plant`` with the metrics
     recorder (parallel over rows on Numba threads, or on the calling thread).
 
     Per row: the initial plant state ``X0`` (N, 24 or 48), plant and controller parameters
-    (N, 6), gains (N, 8), cable stiffness and damping ``cable`` (N, 2), the random-disturbance
-    seed (N,) and bounds (N, 4); the rest of ``model0`` and ``sig0`` is shared. Each row is
-    computed by one thread from its own inputs, so the bits do not depend on the threads."""
+    (N, 6), gains (N, 8), cable stiffness and damping ``cable`` (N, 2), the vehicle and sensor
+    options ``vehicle`` (N, VEH_SIZE), the random-disturbance seed (N,) and bounds (N, 4); the
+    rest of ``model0`` and ``sig0`` is shared (``model0`` decides the plant: a vehicle row
+    needs ``model0.vehicle[V_ON] = 1``). Each row is computed by one thread from its own
+    inputs, so the bits do not depend on the threads."""
     kernel = _rows_kernel(plant, parallel)
-    kernel(model0, opts, sig0, X0, p_plant, p_ctrl, gains, cable,
-           sample_seed, bound, float(settle_fraction), float(tolerance), trace_slot,
+    kernel(model0, opts, sig0, X0, p_plant, p_ctrl, gains, cable, vehicle, sample_seed, bound,
+           float(settle_fraction), float(tolerance), trace_slot,
            int(trace_every), *traces, metrics, imetrics)

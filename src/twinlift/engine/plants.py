@@ -40,6 +40,7 @@ from twinlift.control.attitude import (
     desired_rates_backward,
 )
 from twinlift.control.geometric import geometric_control
+from twinlift.engine.estimator import EST_SIZE, estimate
 from twinlift.engine.sensors import measure_with_noise
 from twinlift.engine.structs import OUTLINED, PART, Options, Plant, Sample, Workspace
 from twinlift.engine.vehicle import (
@@ -97,6 +98,7 @@ from twinlift.layout import (
     Q_R,
     STATE_SIZE,
     V_DELAY_STEPS,
+    V_EST_ON,
     V_ON,
     V_R,
     V_RATE_STEPS,
@@ -130,7 +132,7 @@ def new_workspace(n_state, given, n_queue=1):
                      np.zeros((4, n_state)), np.zeros(n_state), np.zeros(n_state),
                      np.zeros(8), np.zeros((3, 4, 3)), given, np.zeros((2, 3, 3)),
                      np.zeros((max(n_queue, 1), 2, CMD_SIZE)), np.zeros((3, 2, CMD_SIZE)),
-                     np.zeros(1, dtype=np.int64))
+                     np.zeros(1, dtype=np.int64), np.zeros(EST_SIZE))
 
 
 @njit(cache=True, nogil=True)
@@ -342,10 +344,13 @@ def full_commands(model, opts, X, xd_row, qd_row, ws, at_sample):
         u_1, u_2 = held_thrusts(ws)
         apply_vehicle(model, ws)
         return u_1, u_2, n_1, n_2, 0, 0, 0.0
-    sensed = with_vehicle and vehicle[V_SENSE_ON] != 0.0
+    sensed = with_vehicle and (vehicle[V_SENSE_ON] != 0.0 or vehicle[V_EST_ON] != 0.0)
     if sensed:  # the true errors are recorded; the law then runs on the measurement
         controller_law(model, ws.xm, xd_row, qd_row, ws.err, True)
-        measure_with_noise(vehicle, ws.act_count[0], ws.xm)
+        if vehicle[V_SENSE_ON] != 0.0:
+            measure_with_noise(vehicle, ws.act_count[0], ws.xm)
+        if vehicle[V_EST_ON] != 0.0:
+            estimate(vehicle, ws.est, ws.xm)
     u_1, u_2, n_1, n_2 = controller_law(model, ws.xm, xd_row, qd_row, ws.err,
                                         at_sample and not sensed)
     if sensed:  # the exact state again for the guards and the recorder

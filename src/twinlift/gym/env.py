@@ -77,7 +77,8 @@ def _check_supported(sc) -> None:
         raise ScenarioError(f"solver.integrator = {sc.solver.integrator!r}: one environment "
                             f"step holds the action; allowed: {', '.join(map(repr, _INTEGRATORS))}",
                             field="solver.integrator")
-    for table, on in (("vehicle", sc.vehicle.active), ("sensors", sc.sensors.active)):
+    for table, on in (("vehicle", sc.vehicle.active), ("sensors", sc.sensors.active),
+                      ("estimator", sc.estimator.active)):
         if on:
             raise ScenarioError(f"{table}: the environment flies the ideal vehicle with exact "
                                 f"observations (no [{table}] yet); remove the table",

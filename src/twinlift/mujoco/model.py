@@ -98,6 +98,10 @@ def check_supported(sc) -> None:
         raise ScenarioError("sensors: engine = 'mujoco' gives the controller the exact state "
                             "(no [sensors] yet); remove [sensors] or use engine = 'native'",
                             field="sensors")
+    if sc.estimator.active:
+        raise ScenarioError("estimator: engine = 'mujoco' gives the controller the exact state "
+                            "(no [estimator] yet); remove [estimator] or use engine = 'native'",
+                            field="estimator")
 
 
 def _f(x: float) -> str:

@@ -1,0 +1,124 @@
+"""The metrics table of a batch and its decimated traces.
+
+The column definitions are in the docstring of :mod:`twinlift.batch`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+# metric slots of the (N, METRIC_SIZE) and (N, IMETRIC_SIZE) outputs (engine/record.py)
+from twinlift.engine.record import (
+    I_FATAL_CODE,
+    I_FATAL_INDEX,
+    I_N_EVENTS,
+    I_N_NEGATIVE,
+    I_N_SAMPLES,
+    I_STATUS,
+    M_FATAL_TIME,
+    M_FATAL_VALUE,
+    M_FINAL,
+    M_FIRST_NEGATIVE,
+    M_MAX,
+    M_MEAN,
+    M_SETTLING,
+    M_TENSION_MIN,
+    M_THRUST_PEAK,
+    M_TOLERANCE_TIME,
+)
+from twinlift.events import (
+    EVENT_KINDS,
+    STATUS_COMPLETED,
+)
+from twinlift.layout import (
+    ERROR_NAMES,
+    ERROR_SIZE,
+    STATE_SIZE,
+)
+
+if TYPE_CHECKING:
+    from twinlift.batch.inputs import BatchProblem
+
+#: columns of the metrics table, in order
+METRIC_COLUMNS: tuple[str, ...] = (
+    *(f"final.{e}" for e in ERROR_NAMES), *(f"max.{e}" for e in ERROR_NAMES),
+    *(f"mean.{e}" for e in ERROR_NAMES), "tension_min.T1", "tension_min.T2", "u_peak.u1",
+    "u_peak.u2", "settling_time", "tolerance_time", "fatal_time", "fatal_value",
+    "first_tension_negative_time", "status", "converged", "fatal_event", "fatal_index",
+    "n_tension_negative", "n_events", "n_samples")
+
+
+@dataclass(frozen=True, eq=False)
+class BatchTraces:
+    """Decimated time series of the traced samples: every ``every``-th time sample.
+
+    ``t`` (m,) s; ``state`` (k, m, 24); ``errors`` (k, m, 8); ``tensions`` (k, m, 2) N;
+    ``thrust`` (k, m, 2) N (``|u_j|``); ``samples`` (k,) the traced sample indices. Rows after a
+    run stopped are NaN.
+    """
+
+    samples: np.ndarray
+    every: int
+    t: np.ndarray
+    state: np.ndarray
+    errors: np.ndarray
+    tensions: np.ndarray
+    thrust: np.ndarray
+
+
+def metrics_table(problem: BatchProblem, metrics: np.ndarray, imetrics: np.ndarray, index=None):
+    """The metrics of :func:`run_arrays` as a DataFrame (columns :data:`METRIC_COLUMNS`)."""
+    import pandas as pd
+
+    n = metrics.shape[0]
+    data: dict[str, object] = {}
+    for i, e in enumerate(ERROR_NAMES):
+        data[f"final.{e}"] = metrics[:, M_FINAL + i]
+    for i, e in enumerate(ERROR_NAMES):
+        data[f"max.{e}"] = metrics[:, M_MAX + i]
+    for i, e in enumerate(ERROR_NAMES):
+        data[f"mean.{e}"] = metrics[:, M_MEAN + i]
+    data["tension_min.T1"] = metrics[:, M_TENSION_MIN]
+    data["tension_min.T2"] = metrics[:, M_TENSION_MIN + 1]
+    data["u_peak.u1"] = metrics[:, M_THRUST_PEAK]
+    data["u_peak.u2"] = metrics[:, M_THRUST_PEAK + 1]
+    data["settling_time"] = metrics[:, M_SETTLING]
+    data["tolerance_time"] = metrics[:, M_TOLERANCE_TIME]
+    data["fatal_time"] = metrics[:, M_FATAL_TIME]
+    data["fatal_value"] = metrics[:, M_FATAL_VALUE]
+    data["first_tension_negative_time"] = metrics[:, M_FIRST_NEGATIVE]
+    status = imetrics[:, I_STATUS]
+    data["status"] = pd.Categorical.from_codes(status, categories=["completed", "stopped"])
+    horizon_end = problem.duration - problem.window
+    tol_time = metrics[:, M_TOLERANCE_TIME]
+    with np.errstate(invalid="ignore"):
+        data["converged"] = (status == STATUS_COMPLETED) & (tol_time <= horizon_end + 1e-12)
+    kinds = ["", *(EVENT_KINDS[c][0] for c in sorted(EVENT_KINDS))]
+    codes = imetrics[:, I_FATAL_CODE]
+    lookup = {c: i + 1 for i, c in enumerate(sorted(EVENT_KINDS))}
+    data["fatal_event"] = pd.Categorical.from_codes(
+        np.array([lookup.get(int(c), 0) for c in codes], dtype=np.int64) if n else
+        np.empty(0, dtype=np.int64), categories=kinds)
+    data["fatal_index"] = imetrics[:, I_FATAL_INDEX]
+    data["n_tension_negative"] = imetrics[:, I_N_NEGATIVE]
+    data["n_events"] = imetrics[:, I_N_EVENTS]
+    data["n_samples"] = imetrics[:, I_N_SAMPLES]
+    if index is None:
+        index = pd.RangeIndex(n, name="sample")
+    return pd.DataFrame(data, index=index)
+
+
+def collect_traces(problem, trace_rows, blocks, every) -> BatchTraces:
+    n_rec = problem.n_steps // every + 1
+    k = len(trace_rows)
+    out = [np.full((k, n_rec, w), np.nan) for w in (STATE_SIZE, ERROR_SIZE, 2, 2)]
+    position = {r: i for i, r in enumerate(trace_rows)}
+    for rows, arrays in blocks:
+        for slot, r in enumerate(rows):
+            for target, source in zip(out, arrays, strict=True):
+                target[position[r]] = source[slot]
+    t = np.arange(n_rec) * every * problem.dt
+    return BatchTraces(np.array(trace_rows, dtype=np.int64), every, t, *out)
