@@ -88,7 +88,7 @@ def test_the_filter_keeps_directions_unit_and_rates_tangent():
     for k in range(100):
         xm = _kinematic_state(0.002 * k)
         xm += 0.05 * rng.standard_normal(24)
-        for q_slot, w_slot in ((Q_R, W_R), (Q_1, W_1), (Q_2, W_2)):
+        for q_slot, _ in ((Q_R, W_R), (Q_1, W_1), (Q_2, W_2)):
             xm[q_slot:q_slot + 3] /= np.linalg.norm(xm[q_slot:q_slot + 3])
         estimate(vehicle, est, xm)
         for q_slot, w_slot in ((Q_R, W_R), (Q_1, W_1), (Q_2, W_2)):

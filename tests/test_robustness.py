@@ -103,3 +103,22 @@ def test_cli_writes_the_study_and_refuses_to_overwrite_it(tmp_path, capsys):
     assert "already holds" in capsys.readouterr().err
     assert main(["robustness", str(path), "--knobs", "lag", "--out", str(tmp_path / "b")]) == 2
     assert "knobs" in capsys.readouterr().err
+
+
+def test_paper_realistic_tracks_with_its_gains_and_not_with_the_papers():
+    """The preset's claim (docs/robustness.md): with the cable gains halved it tracks to
+    millimetres (rms |e_x| over the last 10 s measured 2.3 mm); with the paper's gains on the
+    same vehicle the rod stays ~0.33 m off."""
+    sc = tl.Scenario.preset("paper-realistic")
+    assert sc.vehicle.active and sc.sensors.active and sc.estimator.active
+    good = tl.simulate(sc, progress=False)
+    paper_gains = tl.Scenario.preset("paper-full").gains.model_dump()
+    bad = tl.simulate(sc.replace({"gains": paper_gains}), progress=False)
+    assert good.ok and bad.ok
+
+    def rms_tail(r):
+        return float(np.sqrt(np.mean(r.error_array[r.t >= 10.0, 0] ** 2)))
+
+    assert rms_tail(good) < 5e-3
+    assert rms_tail(bad) > 0.1
+    assert max(good.summary()["limited_fraction"]["thrust"]) > 0.0  # the limit is reached

@@ -371,3 +371,35 @@ def test_ctrl_c_between_a_chunk_write_and_its_bookkeeping_keeps_the_chunk(tmp_pa
                               worst=0)
     assert outcome.status == "interrupted" and outcome.chunks_run == [0, 1]
     assert list(outcome.table.index) == list(range(10))
+
+
+def test_a_sweep_of_vehicle_knobs_and_noise_replays_its_worst_cases(tmp_path):
+    """[sweep.vehicle] and [sweep.sensors]: each worst case carries its own [vehicle] and
+    [sensors] (with its noise seed), and ``twinlift run`` replays its metrics bit for bit."""
+    sc = tl.Scenario.preset("paper").replace({
+        "solver.duration": 0.3, "vehicle.motor_time_constant": 0.02, "vehicle.delay": 0.004,
+        "vehicle.control_rate": 100.0, "sensors.position.noise": 1e-3,
+        "sensors.rod_rate.noise": 1e-2},
+        sweep={"samples": 6, "seed": 2, "chunk_size": 3, "window": 0.1, "tolerance": 0.5,
+               "vehicle": {"motor_time_constant": {"distribution": "uniform", "low": -0.02,
+                                                   "high": 0.03},
+                           "delay": {"distribution": "uniform", "low": -0.004, "high": 0.006}},
+               "sensors": {"noise_scale": {"distribution": "uniform", "low": -0.5,
+                                           "high": 1.0}}})
+    done = sweep.run_sweep(sc, out=tmp_path / "veh", progress=False, figures=False, worst=3)
+    assert done.status == "completed"
+    assert done.table["sensors.seed"].nunique() == 6
+    worst = json.loads((done.out / "sweep.json").read_text())["worst"]
+    assert len(worst) == 3
+    for entry in worst:
+        assert entry["reproducible_with_run"], entry
+        row = done.table.loc[entry["sample"]]
+        one = tl.load_scenario(done.out / entry["scenario_toml"])
+        assert one.vehicle.motor_time_constant == row["vehicle.motor_time_constant"]
+        assert one.sensors.seed == row["sensors.seed"]
+        out = tmp_path / f"replay-{entry['sample']}"
+        assert main(["run", str(done.out / entry["scenario_toml"]), "--out", str(out),
+                     "--no-figures", "--quiet"]) == 0
+        summary = json.loads((out / "summary.json").read_text())
+        for in_table, replayed in _replayed_metrics(row, summary):
+            assert in_table == replayed, (entry["sample"], in_table, replayed)

@@ -442,5 +442,34 @@ def paper_full() -> Scenario:
                          "solver.integrator": "rk4", "solver.dt": 0.001})
 
 
+#: the vehicle of ``paper-realistic`` (docs/robustness.md gives the sources): a thrust-to-weight
+#: ratio of 2.5 for the 0.755 kg quadrotor, a 20 ms motor lag, a 250 Hz controller 5 ms late
+REALISTIC_VEHICLE = {"thrust_max": 18.5, "motor_time_constant": 0.02, "control_rate": 250.0,
+                     "delay": 0.005}
+#: motion-capture-like white noise on what the controller measures (SI units, rad)
+REALISTIC_SENSORS = {"position": {"noise": 5e-4}, "velocity": {"noise": 0.01},
+                     "rod_direction": {"noise": 2e-3}, "rod_rate": {"noise": 0.02},
+                     "cable_direction": {"noise": 2e-3}, "cable_rate": {"noise": 0.02},
+                     "seed": 1}
+
+
+def paper_realistic() -> Scenario:
+    """``paper-full`` on a vehicle a lab could fly (``docs/robustness.md``), with the gains that
+    track there: the paper's cable gains halved."""
+    sc = paper_full().replace({
+        "solver.integrator": "rk4-zoh", "vehicle": REALISTIC_VEHICLE,
+        "sensors": REALISTIC_SENSORS,
+        "estimator": {"kind": "kalman", "acceleration_noise": 3.0,
+                      "angular_acceleration_noise": 30.0},
+        "gains.k_q1": 18.0, "gains.k_q2": 18.0, "gains.k_w1": 6.0, "gains.k_w2": 6.0})
+    return sc.replace({
+        "name": "paper-realistic",
+        "description": "paper-full (rk4-zoh) on a realistic vehicle: thrust <= 18.5 N "
+                       "(thrust-to-weight 2.5), 20 ms motor lag, 250 Hz control, 5 ms delay, "
+                       "motion-capture-like noise, a Kalman filter; cable gains halved (the "
+                       "paper's do not track here)."})
+
+
 #: preset name -> factory
-PRESETS = {"paper": paper, "paper-physical": paper_physical, "paper-full": paper_full}
+PRESETS = {"paper": paper, "paper-physical": paper_physical, "paper-full": paper_full,
+           "paper-realistic": paper_realistic}

@@ -51,6 +51,9 @@ KNOBS = ("motor_time_constant", "delay", "control_rate", "thrust_max", "noise")
 DEFAULT_RANGES = {"motor_time_constant": (0.0, 1.0), "delay": (0.0, 0.25),
                   "control_rate": (None, 5.0), "thrust_max": (10.0, 0.9), "noise": (0.0, 0.1)}
 
+#: the noise knob's default range when the scenario has [sensors]: a factor on its deviations
+NOISE_FACTOR_RANGE = (0.0, 30.0)
+
 _LABELS = {"motor_time_constant": "motor time constant (s)", "delay": "control delay (s)",
            "control_rate": "control rate (Hz)", "thrust_max": "thrust limit per quadrotor (N)",
            "noise": "noise std on every channel (SI, rad)"}
@@ -195,7 +198,8 @@ def robustness_study(scenario, knobs=KNOBS, *, points: int = 9, seeds=(0, 1, 2),
 
     ``ranges`` overrides :data:`DEFAULT_RANGES` per knob as ``(easiest, hardest)``:
     seconds for the lag and the delay, Hz for the rate (easiest ``None``: every plant step),
-    multiples of the hover thrust for ``thrust_max``, the noise std (or factor) for ``noise``.
+    multiples of the hover thrust for ``thrust_max``, the noise std for ``noise`` (with
+    ``[sensors]`` in the scenario: the factor on its deviations, default 0 → 30).
     ``seeds`` are the measurement-noise seeds (used when the scenario or the knob has noise).
     """
     from twinlift.scenario import Scenario
@@ -215,7 +219,10 @@ def robustness_study(scenario, knobs=KNOBS, *, points: int = 9, seeds=(0, 1, 2),
         raise ScenarioError(f"points = {points}: need at least 3", field="points")
     if not 0.0 < rel_tol < 1.0:
         raise ScenarioError(f"rel_tol = {rel_tol!r}: must lie in (0, 1)", field="rel_tol")
-    ranges = {**DEFAULT_RANGES, **(ranges or {})}
+    given = dict(ranges or {})
+    ranges = {**DEFAULT_RANGES, **given}
+    if scenario.sensors.active and "noise" not in given:
+        ranges["noise"] = NOISE_FACTOR_RANGE  # a factor on the scenario's own deviations
     seeds = [int(s) for s in seeds] or [0]
     out: dict[str, KnobResult] = {}
     for name in knobs:
@@ -264,7 +271,8 @@ def robustness_study(scenario, knobs=KNOBS, *, points: int = 9, seeds=(0, 1, 2),
         as_value = [[None if v is None else knob.value(v, scenario) for v in b]
                     for b in brackets]
         result = KnobResult(
-            knob=name, label=_LABELS[name],
+            knob=name, label=("factor on the scenario's noise deviations"
+                              if name == "noise" and scenario.sensors.active else _LABELS[name]),
             harder="smaller" if name in ("control_rate", "thrust_max") else "larger",
             values=columns["values"], seeds=[s for s in run_seeds if s is not None],
             mean_e_x=columns["mean"], final_e_x=columns["final"], max_e_x=columns["max"],

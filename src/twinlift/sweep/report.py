@@ -103,7 +103,8 @@ def write_worst(scenario, table, out: Path, k: int) -> list[dict]:
         return []
     folder.mkdir(exist_ok=True)
     sample_columns = [c for c in table.columns if c.startswith(
-        ("params.", "controller.params.", "gains.", "initial.", "disturbance."))]
+        ("params.", "controller.params.", "gains.", "initial.", "disturbance.", "vehicle.",
+         "sensors."))]
     entries = []
     magnitude = final_error_magnitude(table)
     for pos in worst_order(table)[:k]:
@@ -119,7 +120,7 @@ def write_worst(scenario, table, out: Path, k: int) -> list[dict]:
             "fatal_time": _finite_or_none(row["fatal_time"]),
             "final": {e: _finite_or_none(row[f"final.{e}"]) for e in ERROR_NAMES},
             "settling_time": _finite_or_none(row["settling_time"]),
-            "sample_values": {c: (int(row[c]) if c == "disturbance.seed" else float(row[c]))
+            "sample_values": {c: (int(row[c]) if c.endswith(".seed") else float(row[c]))
                               for c in sample_columns},
             "scenario_toml": str(path.relative_to(out)),
             "rerun": f"twinlift run {path}", "reproducible_with_run": not notes,
