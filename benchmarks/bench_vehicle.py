@@ -12,7 +12,8 @@ thread, median), after a warm-up run of each (Numba compiles on first use):
 
 Vehicle: thrust limit 15 N, tilt 0.6 rad, moments 0.1 N m, control at 100 Hz, 10 ms delay,
 30 ms motor lag; "vehicle+sensors" adds noise and bias on every measured channel (the law then
-runs twice per control instant: once on the true state for the recorded errors)::
+runs twice per control instant: once on the true state for the recorded errors); "+estimator"
+adds the Kalman filter of ``[estimator]``::
 
     .venv/bin/python benchmarks/bench_vehicle.py [--repeats 5] [--duration 10]
 """
@@ -30,7 +31,9 @@ VEHICLE = {"vehicle.thrust_max": 15.0, "vehicle.max_tilt": 0.6,
            "vehicle.moment_max": [0.1, 0.1, 0.1], "vehicle.control_rate": 100.0,
            "vehicle.delay": 0.01, "vehicle.motor_time_constant": 0.03}
 SENSORS = {"sensors": {name: {"noise": 1e-3, "bias": 1e-3} for name in (
-    "position", "velocity", "rod_direction", "rod_rate", "cable_direction", "cable_rate")}}
+    "position", "velocity", "rod_direction", "rod_rate", "cable_direction", "cable_rate",
+    "attitude", "body_rate")}}
+ESTIMATOR = {"estimator": {"kind": "kalman"}}
 
 
 def _cpu_seconds(sc: tl.Scenario) -> float:
@@ -55,7 +58,8 @@ def main() -> None:
     }
     for name, ideal in pairs.items():
         variants = {"vehicle": ideal.replace(VEHICLE),
-                    "vehicle+sensors": ideal.replace(VEHICLE).replace(SENSORS)}
+                    "vehicle+sensors": ideal.replace(VEHICLE).replace(SENSORS),
+                    "+estimator": ideal.replace(VEHICLE).replace(SENSORS).replace(ESTIMATOR)}
         steps = ideal.solver.n_steps
         for sc in (ideal, *variants.values()):
             _cpu_seconds(sc)  # compile

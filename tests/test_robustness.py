@@ -107,7 +107,7 @@ def test_cli_writes_the_study_and_refuses_to_overwrite_it(tmp_path, capsys):
 
 def test_paper_realistic_tracks_with_its_gains_and_not_with_the_papers():
     """The preset's claim (docs/robustness.md): with the cable gains halved it tracks to
-    millimetres (rms |e_x| over the last 10 s measured 2.3 mm); with the paper's gains on the
+    millimetres (rms |e_x| over the last 10 s measured 2.4 mm); with the paper's gains on the
     same vehicle the rod stays ~0.33 m off."""
     sc = tl.Scenario.preset("paper-realistic")
     assert sc.vehicle.active and sc.sensors.active and sc.estimator.active

@@ -219,3 +219,50 @@ def test_a_noisy_run_that_loses_a_direction_stops_with_an_event():
     table = tl.simulate_batch(sc, row, progress=False)
     assert table["status"].iloc[0] == r.status
     assert table["n_samples"].iloc[0] == r.t.size
+
+
+def test_the_attitude_measurement_is_a_body_frame_rotation_and_noisy_rates():
+    """measure_attitude: R exp(hat e) (SciPy's rotation) and Ω + e_Ω, with e, e_Ω the streams of
+    quadrotor j's channels; other quadrotors and instants draw other numbers."""
+    from scipy.spatial.transform import Rotation as Rot
+
+    from twinlift.engine.sensors import channel_error, measure_attitude
+
+    sc = tl.Scenario.preset("paper-full").replace({
+        "solver.integrator": "rk4-zoh",
+        "sensors": {"attitude": {"noise": 0.02, "bias": 0.01}, "body_rate": {"noise": 0.1}}})
+    vehicle = vehicle_array(sc)
+    R = Rot.from_rotvec([0.3, -0.2, 0.5]).as_matrix()
+    Omega = (0.4, -1.0, 0.2)
+    out = np.empty((3, 3))
+    for j, instant in ((1, 0), (2, 0), (1, 7)):
+        rates = measure_attitude(vehicle, instant, j, R, Omega, out)
+        e = np.array(channel_error(vehicle, 40 + j, 6, instant))
+        np.testing.assert_allclose(out, R @ Rot.from_rotvec(e).as_matrix(), atol=1e-14)
+        e_w = np.array(channel_error(vehicle, 44 + j, 7, instant))
+        np.testing.assert_allclose(rates, np.array(Omega) + e_w, atol=0.0)
+        assert 0.0 < np.linalg.norm(e) < 0.2 and 0.0 < np.linalg.norm(e_w)
+    assert not np.allclose(channel_error(vehicle, 41, 6, 0), channel_error(vehicle, 42, 6, 0))
+
+
+def test_attitude_noise_reaches_the_moments_but_the_thrust_turns_with_the_true_attitude():
+    sc = tl.Scenario.preset("paper-full").replace({"solver.integrator": "rk4-zoh",
+                                                   "solver.duration": 0.5})
+    quiet = tl.simulate(sc.replace({"vehicle.control_rate": 1000.0}), progress=False)
+    noisy = tl.simulate(sc.replace({"sensors": {"attitude": {"noise": 0.01},
+                                                "body_rate": {"noise": 0.05}}}), progress=False)
+    assert quiet.ok and noisy.ok
+    assert not np.array_equal(quiet.body_rates, noisy.body_rates)
+    # the applied force is f_j R_j e3 with the true attitude of the record
+    axis = noisy.attitudes[:, :, :, 2]
+    f = noisy.applied_forces
+    cos = np.sum(f * axis, axis=-1) / np.linalg.norm(f, axis=-1)
+    np.testing.assert_allclose(cos, 1.0, atol=1e-12)
+    # the recorded errors are the true state's: they stay near the quiet run's
+    assert np.abs(noisy.error_array - quiet.error_array).max() < 0.05
+    # without the attitude layer the two channels act on nothing
+    reduced = tl.Scenario.preset("paper").replace({"solver.duration": 0.3,
+                                                   "sensors.position.noise": 1e-3})
+    a = tl.simulate(reduced, progress=False)
+    b = tl.simulate(reduced.replace({"sensors.attitude.noise": 0.05}), progress=False)
+    np.testing.assert_array_equal(a.state, b.state)

@@ -91,7 +91,7 @@ def _control_rows(pf, pi, ctrl, X, ref, mem, n_history, dt, at_sample, out):
                        m[_M_HISTORY:_M_HISTORY + 36].reshape((2, 2, 3, 3)),
                        n_history[r:r + 1], slopes, scratch, scratch,
                        out[r, _O_ERR:_O_ERR + 8], dist_local, given, attitudes, act_queue,
-                       act_state, act_count, estimate)
+                       act_state, act_count, estimate, attitudes)
         x = X[r]
         o = out[r]
         if not at_sample:  # the law computes the error norms at control instants only

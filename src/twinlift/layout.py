@@ -153,19 +153,20 @@ V_DELAY_STEPS = 10  # plant steps between a command's computation and its effect
 V_LAG_MEAN = 11  # (tau/dt)(1 - exp(-dt/tau)): the lag's mean over a step (0: no lag)
 # sensors (``[sensors]``, docs/vehicle.md): what the controller measures at its control instants
 V_SENSE_ON = 12  # 1.0: the measurement below replaces the exact state in the control law
-V_NOISE = 13  # white-noise std per channel kind (SENSOR_CHANNELS order, 6 slots; SI, rad)
-V_BIAS = 19  # std of the constant bias drawn once per run, per channel (6 slots)
-V_SENSE_SEED = 25  # the seed of the measurement streams (an integer < 2**53)
+V_NOISE = 13  # white-noise std per channel kind (SENSOR_CHANNELS order, 8 slots; SI, rad)
+V_BIAS = 21  # std of the constant bias drawn once per run, per channel (8 slots)
+V_SENSE_SEED = 29  # the seed of the measurement streams (an integer < 2**53)
 # estimator (``[estimator]``, docs/vehicle.md): between the measurement and the control law
-V_EST_ON = 26  # 1.0: a steady-state Kalman filter on the measurement (engine/estimator.py)
-V_EST_H = 27  # s; the filter's step: the control period
-V_EST_GAIN = 28  # 12 slots: (k_pp, k_pr, k_rp, k_rr) per group of EST_GROUPS
-VEH_SIZE = 40
+V_EST_ON = 30  # 1.0: a steady-state Kalman filter on the measurement (engine/estimator.py)
+V_EST_H = 31  # s; the filter's step: the control period
+V_EST_GAIN = 32  # 12 slots: (k_pp, k_pr, k_rp, k_rr) per group of EST_GROUPS
+VEH_SIZE = 44
 #: the estimator's groups: (position-like, rate-like) pairs, each with its own gains
 EST_GROUPS = ("rod_centre", "rod_direction", "cable_direction")
-#: the measured channel kinds, in V_NOISE / V_BIAS order (cables 1 and 2 each draw their own)
+#: the measured channel kinds, in V_NOISE / V_BIAS order (cables 1 and 2 and quadrotors 1 and 2
+#: each draw their own); the last two are read by the attitude layer only
 SENSOR_CHANNELS = ("position", "velocity", "rod_direction", "rod_rate", "cable_direction",
-                   "cable_rate")
+                   "cable_rate", "attitude", "body_rate")
 
 # one command of the actuator path, per quadrotor, shape (CMD_SIZE,)
 CMD_U = 0  # the commanded thrust vector after the tilt limit, N (3 slots)

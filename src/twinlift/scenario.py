@@ -446,11 +446,12 @@ def paper_full() -> Scenario:
 #: ratio of 2.5 for the 0.755 kg quadrotor, a 20 ms motor lag, a 250 Hz controller 5 ms late
 REALISTIC_VEHICLE = {"thrust_max": 18.5, "motor_time_constant": 0.02, "control_rate": 250.0,
                      "delay": 0.005}
-#: motion-capture-like white noise on what the controller measures (SI units, rad)
+#: motion-capture-like white noise on what the controller measures (SI units, rad), and an
+#: onboard attitude estimate and gyro for the attitude layer
 REALISTIC_SENSORS = {"position": {"noise": 5e-4}, "velocity": {"noise": 0.01},
                      "rod_direction": {"noise": 2e-3}, "rod_rate": {"noise": 0.02},
                      "cable_direction": {"noise": 2e-3}, "cable_rate": {"noise": 0.02},
-                     "seed": 1}
+                     "attitude": {"noise": 1e-3}, "body_rate": {"noise": 5e-3}, "seed": 1}
 
 
 def paper_realistic() -> Scenario:

@@ -116,8 +116,11 @@ class SensorOptions(Frozen):
     At each control instant the control law sees the reduced state with seeded Gaussian errors
     per axis: rod centre position (m) and velocity (m/s); rod and cable directions, each turned
     by a small random rotation (rad per tangent axis); rod and cable angular velocities (rad/s,
-    kept tangent). The recorded error norms stay those of the true state. Needs the held inputs
-    of the vehicle path (``euler`` or ``rk4-zoh``).
+    kept tangent). With the attitude layer its controller sees each quadrotor's attitude turned
+    by a small random body-frame rotation (rad per axis) and its body rates with noise (rad/s);
+    without the layer these two channels have nothing to act on. The recorded error norms stay
+    those of the true state. Needs the held inputs of the vehicle path (``euler`` or
+    ``rk4-zoh``).
     """
 
     position: SensorChannel = Field(SensorChannel(), description="rod centre x_r, m")
@@ -128,6 +131,11 @@ class SensorOptions(Frozen):
                                            description="cable directions q_1, q_2, rad")
     cable_rate: SensorChannel = Field(SensorChannel(),
                                       description="cable angular velocities, rad/s")
+    attitude: SensorChannel = Field(SensorChannel(),
+                                    description="quadrotor attitudes R_j (attitude layer), rad")
+    body_rate: SensorChannel = Field(SensorChannel(),
+                                     description="quadrotor body rates Omega_j (attitude layer), "
+                                                 "rad/s")
     seed: int = Field(0, ge=0, lt=2**53, description="seed of the measurement noise and bias")
 
     @property

@@ -41,7 +41,7 @@ from twinlift.control.attitude import (
 )
 from twinlift.control.geometric import geometric_control
 from twinlift.engine.estimator import EST_SIZE, estimate
-from twinlift.engine.sensors import measure_with_noise
+from twinlift.engine.sensors import measure_attitude, measure_with_noise
 from twinlift.engine.structs import OUTLINED, PART, Options, Plant, Sample, Workspace
 from twinlift.engine.vehicle import (
     LIMIT_TILT,
@@ -132,7 +132,7 @@ def new_workspace(n_state, given, n_queue=1):
                      np.zeros((4, n_state)), np.zeros(n_state), np.zeros(n_state),
                      np.zeros(8), np.zeros((3, 4, 3)), given, np.zeros((2, 3, 3)),
                      np.zeros((max(n_queue, 1), 2, CMD_SIZE)), np.zeros((3, 2, CMD_SIZE)),
-                     np.zeros(1, dtype=np.int64), np.zeros(EST_SIZE))
+                     np.zeros(1, dtype=np.int64), np.zeros(EST_SIZE), np.zeros((2, 3, 3)))
 
 
 @njit(cache=True, nogil=True)
@@ -279,13 +279,19 @@ def plant_rhs(model, X, forces, moments, dist, out):
 
 
 @njit(**PART)
-def _attitude_command(model, X, j, u, ws):
+def _attitude_command(model, X, j, u, ws, sensed):
     """Thrust f_j R_j e3 and moment M_j of quadrotor j (§5) into ``ws.forces``/``ws.moments``,
-    from ``u`` and the desired attitude and rates already in ``ws``; returns ``(f_j, M_j)``."""
+    from ``u`` and the desired attitude and rates already in ``ws``; returns ``(f_j, M_j)``.
+    ``sensed`` (a control instant with ``[sensors]``): the controller sees the measured
+    attitude and body rates; the applied force turns with the true attitude."""
     att = model.att
     R = ws.R[j - 1]
     Omega = vec(X, F_R_1 + 12 * (j - 1) + 9)
-    _, _, f, M = attitude_control(u, R, Omega, ws.R_d[j - 1], vec(ws.rates[j - 1, 0], 0),
+    R_seen = R
+    if sensed:
+        Omega = measure_attitude(model.vehicle, ws.act_count[0], j, R, Omega, ws.R_meas[j - 1])
+        R_seen = ws.R_meas[j - 1]
+    _, _, f, M = attitude_control(u, R_seen, Omega, ws.R_d[j - 1], vec(ws.rates[j - 1, 0], 0),
                                   vec(ws.rates[j - 1, 1], 0), model.J_Q, att[A_K_R],
                                   att[A_K_OMEGA], att[A_EPS_R])
     store(ws.forces[j - 1], 0, scale(f, column(R, 2)))
@@ -381,7 +387,7 @@ def full_commands(model, opts, X, xd_row, qd_row, ws, at_sample):
             break
         desired_attitude(u, b1d, ws.R_d[j - 1])
         if not at_sample:
-            _attitude_command(model, X, j, u, ws)
+            _attitude_command(model, X, j, u, ws, False)
     f_1 = f_2 = 0.0
     M_1 = M_2 = (0.0, 0.0, 0.0)
     if model.attitude_on and at_sample and problem == 0:
@@ -392,8 +398,9 @@ def full_commands(model, opts, X, xd_row, qd_row, ws, at_sample):
                                          opts.min_separation), ws)
         else:
             _update_rates(model, opts, ws)
-        f_1, M_1 = _attitude_command(model, X, 1, u_1, ws)
-        f_2, M_2 = _attitude_command(model, X, 2, u_2, ws)
+        noisy = sensed and vehicle[V_SENSE_ON] != 0.0
+        f_1, M_1 = _attitude_command(model, X, 1, u_1, ws, noisy)
+        f_2, M_2 = _attitude_command(model, X, 2, u_2, ws, noisy)
     if with_vehicle and problem == 0:
         issue_command(vehicle, model.attitude_on, u_1, f_1, M_1, ws.act_state[0, 0])
         issue_command(vehicle, model.attitude_on, u_2, f_2, M_2, ws.act_state[0, 1])

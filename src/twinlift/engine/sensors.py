@@ -8,7 +8,9 @@ into a measurement, in place, axis by axis (standard deviations from ``Model.veh
 * rod and cable directions: ``q`` turned by the rotation vector ``σ g⊥ + β b⊥`` (the parts of
   the draws normal to ``q``), i.e. a small random rotation of ``σ`` rad per tangent axis;
 * rod and cable angular velocities: ``ω + σ g + β b``, then made tangent to the measured
-  direction (the reduced state's constraint).
+  direction (the reduced state's constraint);
+* with the attitude layer, each quadrotor's attitude ``R exp(hat(σ g + β b))`` and body rates
+  ``Ω + σ g + β b`` (:func:`measure_attitude`), read by the attitude controller only.
 
 ``g`` is a fresh standard-normal 3-vector per channel and instant, ``b`` one per channel and
 run. Both come from the counter-based streams of :mod:`twinlift.disturbances` (SplitMix64 of
@@ -24,7 +26,7 @@ from numba import njit
 
 from twinlift.disturbances import counter_key, counter_uniform
 from twinlift.engine.structs import OUTLINED, PART
-from twinlift.geometry import add, cross, dot, norm, scale, store, sub, unit, vec
+from twinlift.geometry import add, cross, dot, norm, rotate_about, scale, store, sub, unit, vec
 from twinlift.layout import (
     Q_1,
     Q_2,
@@ -93,3 +95,24 @@ def measure_with_noise(vehicle, instant, xm):
         w = add(vec(xm, w_slot), channel_error(vehicle, w_slot, kind + 1, instant))
         store(xm, q_slot, q)
         store(xm, w_slot, sub(w, scale(dot(w, q), q)))
+
+
+#: stream ids of quadrotor j's attitude and body-rate channels (beyond the state's 24 slots;
+#: their bias ids, + 16, stay clear of every other channel's)
+_ATTITUDE_CHANNEL = 40
+_BODY_RATE_CHANNEL = 44
+
+
+@njit(**OUTLINED)
+def measure_attitude(vehicle, instant, j, R, Omega, R_out):
+    """Quadrotor ``j``'s measured attitude into ``R_out`` (3, 3) and its measured body rates
+    (returned): ``R exp(hat(e))`` with ``e`` the attitude channel's error (body frame, rad) and
+    ``Omega + e_Ω`` (rad/s), at control instant ``instant``. Row i of ``R exp(hat e)`` is
+    ``(exp(−hat e) r_i)ᵀ`` with ``r_i`` row i of ``R``."""
+    e = channel_error(vehicle, _ATTITUDE_CHANNEL + j, 6, instant)
+    minus_e = scale(-1.0, e)
+    for i in range(3):
+        row = rotate_about(minus_e, (R[i, 0], R[i, 1], R[i, 2]))
+        for c in range(3):
+            R_out[i, c] = row[c]
+    return add(Omega, channel_error(vehicle, _BODY_RATE_CHANNEL + j, 7, instant))

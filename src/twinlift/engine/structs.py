@@ -60,7 +60,7 @@ Sample = namedtuple("Sample", "n_1 n_2 u_1 u_2 T_1 T_2 problem index value")
 #: of the command applied); ``act_count`` (1,) int64: samples seen.
 Workspace = namedtuple("Workspace", "xm cables R_d forces moments f_held rates history "
                                     "n_history slopes stage X_next err dist_local given R "
-                                    "act_queue act_state act_count est")
+                                    "act_queue act_state act_count est R_meas")
 
 #: A plant as the loop takes it (``twinlift.engine.plants``): a name (the suffix of its compiled
 #: loop) and four compiled functions.
