@@ -199,3 +199,14 @@ def assert_batch_rows_equal_simulate(sc, samples: int, seed: int, **sweep):
         assert table.iloc[row]["final.e_x"] == s["final"]["e_x"]
         assert table.iloc[row]["max.e_qr"] == s["max"]["e_qr"]
     return table
+
+
+def hover_scenario(duration: float = 10.0) -> tl.Scenario:
+    """The paper's system holding its rod on a setpoint from the reference itself (rk4-zoh,
+    h = 2 ms: no Euler floor, so without noise every error norm is exactly zero)."""
+    return tl.Scenario.preset("paper").replace({
+        "reference": {"position": {"kind": "setpoint", "position": [0.0, 0.0, 0.0]},
+                      "attitude": {"kind": "constant", "direction": [0.0, 1.0, 0.0]}},
+        "initial": {"x_r": [0.0, 0.0, 0.0], "q_r": [0.0, 1.0, 0.0],
+                    "q_1": [0.0, 0.0, -1.0], "q_2": [0.0, 0.0, -1.0]},
+        "solver.integrator": "rk4-zoh", "solver.dt": 0.002, "solver.duration": duration})

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 import twinlift as tl
+from conftest import hover_scenario
 from twinlift.engine.compile import vehicle_array
 from twinlift.engine.estimator import EST_SIZE, estimate
 from twinlift.geometry import rotate_about
@@ -15,14 +16,7 @@ from twinlift.vehicle_options import EstimatorOptions, SensorOptions, kalman_gai
 pytestmark = pytest.mark.filterwarnings("ignore::twinlift.InitialStateProjectedWarning")
 
 
-def _hover(duration: float = 10.0) -> tl.Scenario:
-    """Hold the rod on a setpoint from the reference itself (rk4-zoh, h = 2 ms)."""
-    return tl.Scenario.preset("paper").replace({
-        "reference": {"position": {"kind": "setpoint", "position": [0.0, 0.0, 0.0]},
-                      "attitude": {"kind": "constant", "direction": [0.0, 1.0, 0.0]}},
-        "initial": {"x_r": [0.0, 0.0, 0.0], "q_r": [0.0, 1.0, 0.0],
-                    "q_1": [0.0, 0.0, -1.0], "q_2": [0.0, 0.0, -1.0]},
-        "solver.integrator": "rk4-zoh", "solver.dt": 0.002, "solver.duration": duration})
+_hover = hover_scenario  # the setpoint hold of conftest.py
 
 
 def _noise(level: float, seed: int = 3) -> dict:

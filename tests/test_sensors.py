@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 import twinlift as tl
-from conftest import assert_batch_rows_equal_simulate
+from conftest import assert_batch_rows_equal_simulate, hover_scenario
 from twinlift.disturbances import counter_key
 from twinlift.engine.compile import vehicle_array
 from twinlift.engine.sensors import SENSOR_STREAM, measure_with_noise, standard_normal3
@@ -34,14 +34,7 @@ def _all_channels(noise: float = 0.0, bias: float = 0.0, seed: int = 7) -> dict:
                         "seed": seed}}
 
 
-def _hover(duration: float = 10.0) -> tl.Scenario:
-    """Hold the rod on a setpoint from the reference itself (rk4-zoh: no Euler floor)."""
-    return tl.Scenario.preset("paper").replace({
-        "reference": {"position": {"kind": "setpoint", "position": [0.0, 0.0, 0.0]},
-                      "attitude": {"kind": "constant", "direction": [0.0, 1.0, 0.0]}},
-        "initial": {"x_r": [0.0, 0.0, 0.0], "q_r": [0.0, 1.0, 0.0],
-                    "q_1": [0.0, 0.0, -1.0], "q_2": [0.0, 0.0, -1.0]},
-        "solver.integrator": "rk4-zoh", "solver.dt": 0.002, "solver.duration": duration})
+_hover = hover_scenario  # the setpoint hold of conftest.py
 
 
 def test_the_streams_are_independent_standard_normals():
