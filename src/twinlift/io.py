@@ -22,7 +22,9 @@ Only for some models (absent otherwise):
     /attitudes       (n, 2, 3, 3) attitude layer: R_j (body to inertial)
     /body_rates      (n, 2, 3)    rad/s, Omega_j in the body frame
     /attitude_errors (n, 2, 2)    |e_Rj| (1) and |e_Omegaj| (rad/s)
-    /limits          (n, 2)       vehicle: bit flags of the active limits (1 thrust, 2 tilt, 4 moment)
+    /limits          (n, 2)       vehicle: bit flags of the active limits (1 thrust, 2 tilt,
+                                  4 moment, 8 rotor speed)
+    /rotor_speeds    (n, 2, 4)    rad/s, vehicle.rotors: speeds of the applied thrust and moments
 """
 
 from __future__ import annotations
@@ -53,7 +55,10 @@ OPTIONAL_SERIES = {
     "attitudes": ("1", "quadrotor attitudes R_j, body to inertial"),
     "body_rates": ("rad/s", "quadrotor angular velocities Omega_j, body frame"),
     "attitude_errors": ("1, rad/s", "|e_Rj| and |e_Omegaj|, last axis (e_R, e_Omega)"),
-    "limits": ("1", "vehicle: bit flags of the active limits (1 thrust, 2 tilt, 4 moment)"),
+    "limits": ("1", "vehicle: bit flags of the active limits (1 thrust, 2 tilt, 4 moment, "
+                    "8 rotor speed)"),
+    "rotor_speeds": ("rad/s", "vehicle.rotors: the rotor speeds of the applied thrust and "
+                              "moments, rotors in the order of docs/vehicle.md"),
 }
 ERROR_UNITS = {"e_x": "m", "e_v": "m/s", "e_qr": "1", "e_wr": "rad/s", "e_q1": "1",
                "e_w1": "rad/s", "e_q2": "1", "e_w2": "rad/s"}

@@ -160,7 +160,14 @@ V_SENSE_SEED = 29  # the seed of the measurement streams (an integer < 2**53)
 V_EST_ON = 30  # 1.0: a steady-state Kalman filter on the measurement (engine/estimator.py)
 V_EST_H = 31  # s; the filter's step: the control period
 V_EST_GAIN = 32  # 12 slots: (k_pp, k_pr, k_rp, k_rr) per group of EST_GROUPS
-VEH_SIZE = 44
+# rotors (``[vehicle.rotors]``, docs/vehicle.md): allocation of (f_j, M_j) to four rotors
+V_ROTOR_ON = 44  # 1.0: commands are allocated to rotor speeds and saturated per rotor
+V_ROTOR_S_MIN = 45  # (rad/s)^2; the smallest squared rotor speed
+V_ROTOR_S_MAX = 46  # (rad/s)^2; the largest squared rotor speed
+V_ROTOR_MIX = 47  # 16 slots, row-major: (f, M_x, M_y, M_z) = MIX @ (omega_i^2)
+V_ROTOR_ALLOC = 63  # 16 slots, row-major: its inverse, omega_i^2 = ALLOC @ (f, M)
+V_ROTOR_ATTITUDE_FIRST = 79  # 1.0: roll and pitch before the thrust when saturated; 0.0: thrust
+VEH_SIZE = 80
 #: the estimator's groups: (position-like, rate-like) pairs, each with its own gains
 EST_GROUPS = ("rod_centre", "rod_direction", "cable_direction")
 #: the measured channel kinds, in V_NOISE / V_BIAS order (cables 1 and 2 and quadrotors 1 and 2
@@ -172,5 +179,5 @@ SENSOR_CHANNELS = ("position", "velocity", "rod_direction", "rod_rate", "cable_d
 CMD_U = 0  # the commanded thrust vector after the tilt limit, N (3 slots)
 CMD_F = 3  # the thrust magnitude after the limits, N
 CMD_AUX = 4  # point-mass: unit thrust direction; attitude layer: body moment M_j, N m (3)
-CMD_SATURATED = 7  # limits active: 1 thrust magnitude, 2 tilt, 4 moment (bit flags)
+CMD_SATURATED = 7  # limits active: 1 thrust magnitude, 2 tilt, 4 moment, 8 rotor (bit flags)
 CMD_SIZE = 8

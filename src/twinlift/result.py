@@ -62,7 +62,9 @@ class Result:
         ``|e_Rj|`` (-) and ``|e_Ωj|`` (rad/s).
     limits : (n, 2), optional
         ``[vehicle]``: bit flags of the limits active in the command applied at each sample
-        (1 thrust magnitude, 2 tilt, 4 moment); fractions in :meth:`summary`.
+        (1 thrust magnitude, 2 tilt, 4 moment, 8 rotor speed); fractions in :meth:`summary`.
+    rotor_speeds : (n, 2, 4) rad/s, optional
+        ``[vehicle.rotors]``: the rotor speeds that give the applied thrust and moments.
     """
 
     scenario: Scenario
@@ -82,14 +84,15 @@ class Result:
     body_rates: np.ndarray | None = None
     attitude_errors: np.ndarray | None = None
     limits: np.ndarray | None = None
+    rotor_speeds: np.ndarray | None = None
     _cache: dict = field(default_factory=dict, repr=False)
 
     #: series present for every run, and those only some models record
     SERIES = ("t", "state", "inputs", "tensions", "error_array", "reference_array")
     OPTIONAL_SERIES = ("plant_state", "applied_forces", "cables", "attitudes", "body_rates",
-                       "attitude_errors", "limits")
-    #: bit flags of :attr:`limits`
-    LIMIT_FLAGS = {"thrust": 1, "tilt": 2, "moment": 4}
+                       "attitude_errors", "limits", "rotor_speeds")
+    #: bit flags of :attr:`limits` ("rotor" only with ``[vehicle.rotors]``)
+    LIMIT_FLAGS = {"thrust": 1, "tilt": 2, "moment": 4, "rotor": 8}
 
     def __post_init__(self):
         for name in self.SERIES:
@@ -182,8 +185,9 @@ class Result:
         if self.limits is None or self.t.size == 0:
             return {}
         flags = self.limits.astype(np.int64)
+        rotors = self.scenario.vehicle.rotors is not None
         return {name: [float(v) for v in ((flags & bit) != 0).mean(axis=0)]
-                for name, bit in self.LIMIT_FLAGS.items()}
+                for name, bit in self.LIMIT_FLAGS.items() if name != "rotor" or rotors}
 
     # ------------------------------------------------------------------ persistence
     def save(self, path: str | Path) -> Path:

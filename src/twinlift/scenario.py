@@ -278,6 +278,9 @@ class Scenario(Frozen):
                                  "'euler', 'rk4-zoh'")
         if self.vehicle.active:
             self.vehicle.to_array(self.solver.dt)  # rate and delay fit the step
+        if self.vehicle.rotors is not None and not self.attitude.enabled:
+            raise ValueError("vehicle.rotors allocates the attitude layer's thrust and moments "
+                             "to rotors; it needs attitude.enabled = true")
         return self
 
     # ---------------------------------------------------------------- construction

@@ -17,15 +17,83 @@ from twinlift.layout import SENSOR_CHANNELS
 from twinlift.params import Frozen, NonNegativeReal, PositiveReal
 
 
+class RotorOptions(Frozen):
+    """Four rotors in an X or + layout, with control allocation (``docs/vehicle.md``).
+
+    Rotor ``i`` (i = 0..3) sits at ``l (cos θ_i, sin θ_i, 0)`` in the body frame, θ_i = 45°,
+    135°, 225°, 315° (``x``) or 0°, 90°, 180°, 270° (``+``); it pushes ``k_f ω_i² e3`` and,
+    spinning clockwise seen from above for even ``i`` and anticlockwise for odd ``i``, turns the
+    body by ``σ_i k_m ω_i² e3`` (σ = +1, −1, +1, −1). So ``(f, M) = A (ω_i²)`` with the rows
+    ``k_f (1, 1, 1, 1)``, ``k_f l sin θ_i``, ``−k_f l cos θ_i`` and ``k_m σ_i``. Needs the
+    attitude layer (the moments are its output). A command beyond the rotors' speeds is
+    allocated by ``priority`` (:func:`twinlift.engine.vehicle.allocate`).
+    """
+
+    layout: Literal["x", "+"] = Field("x", description="x or +")
+    arm_length: PositiveReal = Field(..., description="m; body centre to rotor axis")
+    thrust_coefficient: PositiveReal = Field(..., description="N/(rad/s)^2; k_f")
+    drag_coefficient: PositiveReal = Field(..., description="N m/(rad/s)^2; k_m")
+    speed_min: NonNegativeReal = Field(0.0, description="rad/s; smallest rotor speed")
+    speed_max: PositiveReal = Field(..., description="rad/s; largest rotor speed")
+    priority: Literal["thrust", "attitude"] = Field(
+        "thrust", description="what a saturated allocation keeps first: thrust (then roll and "
+                              "pitch) or attitude (roll and pitch, then thrust); yaw is last")
+
+    @model_validator(mode="after")
+    def _speeds_fit(self):
+        if not self.speed_min < self.speed_max:
+            raise ValueError(f"speed_min = {self.speed_min!r} must be below speed_max = "
+                             f"{self.speed_max!r}")
+        return self
+
+    def angles(self) -> np.ndarray:
+        """(4,) rad: the rotors' azimuths θ_i in the body frame."""
+        first = math.pi / 4 if self.layout == "x" else 0.0
+        return first + np.arange(4) * (math.pi / 2)
+
+    def mixer(self) -> np.ndarray:
+        """(4, 4) ``A``: ``(f, M_x, M_y, M_z) = A @ ω²`` (N, N m; ω² in (rad/s)²)."""
+        theta = self.angles()
+        k_f, k_m, arm = self.thrust_coefficient, self.drag_coefficient, self.arm_length
+        spin = np.array([1.0, -1.0, 1.0, -1.0])
+        return np.array([k_f * np.ones(4), k_f * arm * np.sin(theta), -k_f * arm * np.cos(theta),
+                         k_m * spin])
+
+    def thrust_range(self) -> tuple[float, float]:
+        """N: the smallest and largest total thrust the four rotors give."""
+        k_f = self.thrust_coefficient
+        return 4.0 * k_f * self.speed_min**2, 4.0 * k_f * self.speed_max**2
+
+    def fill(self, out: np.ndarray) -> None:
+        """Write the ``V_ROTOR_*`` slots of a (VEH_SIZE,) vehicle array."""
+        from twinlift.layout import (
+            V_ROTOR_ALLOC,
+            V_ROTOR_ATTITUDE_FIRST,
+            V_ROTOR_MIX,
+            V_ROTOR_ON,
+            V_ROTOR_S_MAX,
+            V_ROTOR_S_MIN,
+        )
+
+        mix = self.mixer()
+        out[V_ROTOR_ON] = 1.0
+        out[V_ROTOR_S_MIN] = self.speed_min**2
+        out[V_ROTOR_S_MAX] = self.speed_max**2
+        out[V_ROTOR_MIX:V_ROTOR_MIX + 16] = mix.ravel()
+        out[V_ROTOR_ALLOC:V_ROTOR_ALLOC + 16] = np.linalg.inv(mix).ravel()
+        out[V_ROTOR_ATTITUDE_FIRST] = 1.0 if self.priority == "attitude" else 0.0
+
+
 class VehicleOptions(Frozen):
     """The vehicle between the controller and the plant (``docs/vehicle.md``; all off by
     default: the paper's ideal vehicle, bit for bit).
 
     The path of a command: limits (tilt of the thrust vector, thrust magnitude, body moments) →
-    the controller's own rate (commands held between updates) → a transport delay → a
-    first-order motor lag on the thrust magnitude (and, with the attitude layer, the moments).
-    Any of them makes the run hold the applied inputs over each plant step, so the integrator
-    must be ``euler`` or ``rk4-zoh``.
+    optionally allocation to four rotors, saturated per rotor → the controller's own rate
+    (commands held between updates) → a transport delay → a first-order motor lag on the
+    thrust magnitude (and, with the attitude layer, the moments). Any of them makes the run
+    hold the applied inputs over each plant step, so the integrator must be ``euler`` or
+    ``rk4-zoh``.
     """
 
     thrust_min: NonNegativeReal = Field(0.0, description="N; smallest thrust magnitude")
@@ -41,6 +109,9 @@ class VehicleOptions(Frozen):
                           "step)")
     delay: NonNegativeReal = Field(
         0.0, description="s; computation/transport delay, a multiple of solver.dt")
+    rotors: RotorOptions | None = Field(
+        None, description="four rotors with control allocation (attitude layer); none: the "
+                          "thrust and moments are applied as commanded")
 
     @model_validator(mode="after")
     def _limits_fit(self):
@@ -99,6 +170,8 @@ class VehicleOptions(Frozen):
         out[V_LAG_MEAN] = -math.expm1(-dt / tau) * tau / dt if tau > 0.0 else 0.0
         out[V_RATE_STEPS] = self.control_steps(dt)
         out[V_DELAY_STEPS] = self.delay_steps(dt)
+        if self.rotors is not None:
+            self.rotors.fill(out)
         return out
 
 

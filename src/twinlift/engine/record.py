@@ -11,11 +11,14 @@ A recorder is a module-level compiled function ``record(out, k, model, X, sample
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
 from twinlift.engine.plants import attitude_error_norms
-from twinlift.geometry import store, vec
+from twinlift.engine.vehicle import rotor_squares
+from twinlift.geometry import norm, store, vec
 from twinlift.layout import (
     CMD_SATURATED,
     ERROR_SIZE,
@@ -24,6 +27,7 @@ from twinlift.layout import (
     MODEL_ELASTIC,
     STATE_SIZE,
     V_ON,
+    V_ROTOR_ON,
 )
 from twinlift.metrics import error_magnitude, settling_update
 
@@ -61,12 +65,14 @@ def measured_state(model, X, ws):
 def record_series(out, k, model, X, sample, ws):
     """Sample k into the series ``out`` = (states (n, 24), plant_states (n, 24), inputs (n, 2, 3),
     applied (n, 2, 3), tensions (n, 2), errors (n, 8), cables (n, 2, 2), attitudes
-    (n, 2, 3, 3), body_rates (n, 2, 3), attitude_errors (n, 2, 2), limits (n, 2)); the plant
-    states and cables are written for the elastic plant only, the applied forces with the
-    attitude layer or a vehicle, the attitudes, rates and their errors for the attitude layer
-    only, the flags of the active vehicle limits with a vehicle only."""
+    (n, 2, 3, 3), body_rates (n, 2, 3), attitude_errors (n, 2, 2), limits (n, 2),
+    rotor_speeds (n, 2, 4)); the plant states and cables are written for the elastic plant
+    only, the applied forces with the attitude layer or a vehicle, the attitudes, rates and
+    their errors for the attitude layer only, the flags of the active vehicle limits with a
+    vehicle only, the rotor speeds (rad/s) of the applied thrust and moments with
+    ``[vehicle.rotors]`` only."""
     (states, plant_states, inputs, applied, tensions, errors, cables, attitudes, body_rates,
-     attitude_errors, limits) = out
+     attitude_errors, limits, rotor_speeds) = out
     state = measured_state(model, X, ws)
     for n in range(STATE_SIZE):  # element loops: a slice assignment checks for overlap
         states[k, n] = state[n]
@@ -100,6 +106,11 @@ def record_series(out, k, model, X, sample, ws):
             e_R, e_W = attitude_error_norms(X, j + 1, ws)
             attitude_errors[k, j, 0] = e_R
             attitude_errors[k, j, 1] = e_W
+    if model.vehicle[V_ROTOR_ON] != 0.0:
+        for j in range(2):
+            s = rotor_squares(model.vehicle, norm(vec(ws.forces[j], 0)), vec(ws.moments[j], 0))
+            for i in range(4):
+                rotor_speeds[k, j, i] = math.sqrt(max(s[i], 0.0))
 
 
 # --- running metrics: slots of the accumulator (float64) -------------------------------------

@@ -18,7 +18,7 @@ from twinlift.engine.loop import run_loop
 from twinlift.engine.plants import new_workspace, queue_length
 from twinlift.engine.record import C_N_EVENTS, new_carry, record_series
 from twinlift.events import STATUS_NAMES, decode_events, new_event_arrays
-from twinlift.layout import ERROR_SIZE, INT_REPLAY, MODEL_ELASTIC, STATE_SIZE, V_ON
+from twinlift.layout import ERROR_SIZE, INT_REPLAY, MODEL_ELASTIC, STATE_SIZE, V_ON, V_ROTOR_ON
 from twinlift.result import Result
 
 
@@ -40,15 +40,21 @@ def series_arrays(model, n: int) -> tuple:
     attitude = n if model.attitude_on else 0
     vehicle = n if has_vehicle(model) else 0
     applied = max(attitude, vehicle)
+    rotors = n if has_rotors(model) else 0
     return (np.empty((n, STATE_SIZE)), np.empty((elastic, STATE_SIZE)), np.empty((n, 2, 3)),
             np.empty((applied, 2, 3)), np.empty((n, 2)), np.empty((n, ERROR_SIZE)),
             np.empty((elastic, 2, 2)), np.empty((attitude, 2, 3, 3)), np.empty((attitude, 2, 3)),
-            np.empty((attitude, 2, 2)), np.empty((vehicle, 2)))
+            np.empty((attitude, 2, 2)), np.empty((vehicle, 2)), np.empty((rotors, 2, 4)))
 
 
 def has_vehicle(model) -> bool:
     """Whether ``model`` runs a vehicle (``[vehicle]`` differs from the ideal one)."""
     return bool(model.vehicle[V_ON] != 0.0)
+
+
+def has_rotors(model) -> bool:
+    """Whether ``model`` allocates its commands to rotors (``[vehicle.rotors]``)."""
+    return bool(model.vehicle[V_ROTOR_ON] != 0.0)
 
 
 def run_series(sc, prep: Compiled, progress: bool | None, *,
@@ -91,7 +97,7 @@ def series_result(sc, prep: Compiled, out: tuple, n_samples: int, status: str,
     n_events = int(carry[C_N_EVENTS])
     decoded = decode_events(*events, n_events, prep.options.dt)
     (states, plant_states, inputs, applied, tensions, errors, cables, attitudes, body_rates,
-     attitude_errors, limits) = out
+     attitude_errors, limits, rotor_speeds) = out
     elastic = model.plant == MODEL_ELASTIC
     attitude = model.attitude_on
     vehicle = has_vehicle(model)
@@ -113,4 +119,5 @@ def series_result(sc, prep: Compiled, out: tuple, n_samples: int, status: str,
         body_rates=body_rates[:n_samples] if attitude else None,
         attitude_errors=attitude_errors[:n_samples] if attitude else None,
         limits=limits[:n_samples] if vehicle else None,
+        rotor_speeds=rotor_speeds[:n_samples] if has_rotors(model) else None,
     )

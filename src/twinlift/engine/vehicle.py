@@ -6,7 +6,9 @@ either the unit thrust direction (point-mass quadrotors) or the body moment ``M_
 limits (the attitude layer), with bit flags of the limits that were active. The path of a
 command (``docs/vehicle.md``):
 
-1. **limits** when the controller issues it (:func:`limit_tilt`, :func:`issue_command`);
+1. **limits** when the controller issues it (:func:`limit_tilt`, :func:`issue_command`), and
+   with ``[vehicle.rotors]`` the allocation of (f_j, M_j) to four rotor speeds, saturated per
+   rotor in a documented priority, yaw last (:func:`allocate`);
 2. **control rate**: the controller runs every ``V_RATE_STEPS``-th sample, the latest issued
    command is held in between;
 3. **delay**: the command applied at sample k is the one issued at sample ``k − d``
@@ -19,8 +21,9 @@ command (``docs/vehicle.md``):
    (:func:`apply_vehicle`; with τ = 0 the command itself).
 
 Limits hold exactly on what is applied: the lag's output is a convex combination of limited
-values. Every part here works on the workspace in place and allocates nothing (the loop runs
-without NRT).
+values. The allocation is linear, so the lag on (f_j, M_j) is exactly the same lag on each
+rotor's thrust ``k_f ω_i²`` (and the applied rotor speeds stay within their limits). Every
+part here works on the workspace in place and allocates nothing (the loop runs without NRT).
 """
 
 from __future__ import annotations
@@ -44,12 +47,18 @@ from twinlift.layout import (
     V_LAG_MEAN,
     V_M_MAX,
     V_RATE_STEPS,
+    V_ROTOR_ALLOC,
+    V_ROTOR_ATTITUDE_FIRST,
+    V_ROTOR_MIX,
+    V_ROTOR_ON,
+    V_ROTOR_S_MAX,
+    V_ROTOR_S_MIN,
     V_TILT_COS,
     V_TILT_SIN,
 )
 
 #: bit flags of CMD_SATURATED
-LIMIT_THRUST, LIMIT_TILT, LIMIT_MOMENT = 1, 2, 4
+LIMIT_THRUST, LIMIT_TILT, LIMIT_MOMENT, LIMIT_ROTOR = 1, 2, 4, 8
 
 
 @njit(**PART)
@@ -87,6 +96,93 @@ def _clip(value, low, high):
     return value, False
 
 
+@njit(**PART)
+def _alloc(vehicle, i, f, M_x, M_y, M_z):
+    """Row ``i`` of ``ALLOC @ (f, M)``: rotor i's squared speed, (rad/s)²."""
+    b = V_ROTOR_ALLOC + 4 * i
+    return vehicle[b] * f + vehicle[b + 1] * M_x + vehicle[b + 2] * M_y + vehicle[b + 3] * M_z
+
+
+@njit(**PART)
+def _mix(vehicle, row, s):
+    """Row ``row`` of ``MIX @ s`` (``s``: 4-tuple of squared rotor speeds)."""
+    b = V_ROTOR_MIX + 4 * row
+    return vehicle[b] * s[0] + vehicle[b + 1] * s[1] + vehicle[b + 2] * s[2] + vehicle[b + 3] * s[3]
+
+
+@njit(**PART)
+def rotor_squares(vehicle, f, M):
+    """The squared rotor speeds ``ALLOC @ (f, M)`` (4-tuple, (rad/s)²) of thrust ``f`` (N) and
+    body moment ``M`` (3-tuple, N m), without limits."""
+    return (_alloc(vehicle, 0, f, M[0], M[1], M[2]), _alloc(vehicle, 1, f, M[0], M[1], M[2]),
+            _alloc(vehicle, 2, f, M[0], M[1], M[2]), _alloc(vehicle, 3, f, M[0], M[1], M[2]))
+
+
+@njit(**PART)
+def rotor_wrench(vehicle, s):
+    """``(f, M)`` (N, 3-tuple N m) the rotors give at squared speeds ``s`` (4-tuple)."""
+    return _mix(vehicle, 0, s), (_mix(vehicle, 1, s), _mix(vehicle, 2, s), _mix(vehicle, 3, s))
+
+
+@njit(**OUTLINED)
+def allocate(vehicle, f, M):
+    """``(s, saturated)``: squared rotor speeds (4-tuple, (rad/s)²) within
+    ``[V_ROTOR_S_MIN, V_ROTOR_S_MAX]`` for thrust ``f`` (N) and moment ``M`` (3-tuple, N m).
+
+    Unsaturated, ``s = ALLOC @ (f, M)``. Otherwise ``s`` is built from three parts of it: the
+    collective part ``c`` (thrust; the same for every rotor in the X and + layouts), the
+    roll-pitch part ``r_i`` and the yaw part ``y_i``, in an order of priority
+    (``V_ROTOR_ATTITUDE_FIRST``):
+
+    * **thrust first** (0): ``c`` clipped into the range, then ``r`` scaled by the largest
+      ``λ ≤ 1`` that keeps ``c + λ r_i`` in range;
+    * **attitude first** (1): ``r`` scaled by the largest ``λ ≤ 1`` whose spread fits the
+      range, then ``c`` moved to the nearest value that leaves room for it (the thrust gives
+      way to roll and pitch, which steer its direction);
+
+    then ``y`` scaled by the largest ``μ ∈ [0, 1]`` that keeps every rotor in range. Scaling
+    keeps the direction of the roll-pitch moment.
+    """
+    s_lo, s_hi = vehicle[V_ROTOR_S_MIN], vehicle[V_ROTOR_S_MAX]
+    s = rotor_squares(vehicle, f, M)
+    if min(s) >= s_lo and max(s) <= s_hi:
+        return s, False
+    c = _alloc(vehicle, 0, f, 0.0, 0.0, 0.0)  # collective: column 0 of ALLOC is uniform
+    r = (_alloc(vehicle, 0, 0.0, M[0], M[1], 0.0), _alloc(vehicle, 1, 0.0, M[0], M[1], 0.0),
+         _alloc(vehicle, 2, 0.0, M[0], M[1], 0.0), _alloc(vehicle, 3, 0.0, M[0], M[1], 0.0))
+    y = (_alloc(vehicle, 0, 0.0, 0.0, 0.0, M[2]), _alloc(vehicle, 1, 0.0, 0.0, 0.0, M[2]),
+         _alloc(vehicle, 2, 0.0, 0.0, 0.0, M[2]), _alloc(vehicle, 3, 0.0, 0.0, 0.0, M[2]))
+    lam = 1.0
+    if vehicle[V_ROTOR_ATTITUDE_FIRST] != 0.0:
+        r_lo, r_hi = min(r), max(r)
+        if r_hi - r_lo > s_hi - s_lo:
+            lam = (s_hi - s_lo) / (r_hi - r_lo)
+        c = min(max(c, s_lo - lam * r_lo), s_hi - lam * r_hi)
+    else:
+        c = min(max(c, s_lo), s_hi)
+        lam = _largest_scale(c, (0.0, 0.0, 0.0, 0.0), r, s_lo, s_hi)
+    base = (c + lam * r[0], c + lam * r[1], c + lam * r[2], c + lam * r[3])
+    mu = _largest_scale(0.0, base, y, s_lo, s_hi)
+    # the clip only removes round-off: every part above fits the range by construction
+    return (min(max(base[0] + mu * y[0], s_lo), s_hi), min(max(base[1] + mu * y[1], s_lo), s_hi),
+            min(max(base[2] + mu * y[2], s_lo), s_hi),
+            min(max(base[3] + mu * y[3], s_lo), s_hi)), True
+
+
+@njit(**PART)
+def _largest_scale(c, base, part, s_lo, s_hi):
+    """The largest ``k ∈ [0, 1]`` with ``s_lo ≤ c + base_i + k part_i ≤ s_hi`` for every rotor
+    (``c + base_i`` in range)."""
+    k = 1.0
+    for i in range(4):
+        start = c + base[i]
+        if part[i] > 0.0:
+            k = min(k, (s_hi - start) / part[i])
+        elif part[i] < 0.0:
+            k = min(k, (s_lo - start) / part[i])
+    return max(k, 0.0)
+
+
 @njit(**OUTLINED)
 def issue_command(vehicle, attitude_on, u, f, M, row):
     """A quadrotor's command into ``row`` (CMD_SIZE,): ``u`` (already tilt-limited) and,
@@ -107,6 +203,13 @@ def issue_command(vehicle, attitude_on, u, f, M, row):
             if clipped:
                 flags |= LIMIT_MOMENT
             row[CMD_AUX + c] = value
+        if vehicle[V_ROTOR_ON] != 0.0:  # what the rotors give, within their speeds
+            s, saturated = allocate(vehicle, thrust, vec(row, CMD_AUX))
+            if saturated:
+                flags |= LIMIT_ROTOR
+            thrust, moment = rotor_wrench(vehicle, s)
+            row[CMD_F] = thrust
+            store(row, CMD_AUX, moment)
     else:
         size = norm(u)
         direction = scale(1.0 / size, u) if size > 0.0 else (0.0, 0.0, 1.0)

@@ -391,7 +391,7 @@ class _Loop:
         """Sample k into the series (the layout of ``engine.record.record_series``)."""
 
         (states, plant_states, inputs, applied, tensions, errors, cables, attitudes, body_rates,
-         attitude_errors, _) = self.out
+         attitude_errors, *_) = self.out  # no vehicle here: no limits, no rotor speeds
         X = self.X
         measure(self.measure_model, X, self.xm, self.cables)
         states[k] = self.xm
