@@ -417,3 +417,25 @@ def test_cli_runs_on_mujoco(tmp_path, capsys):
     assert "|e_x|" in capsys.readouterr().out
     loaded = tl.load_result(out / "run.h5")
     assert loaded.t.size == 51 and loaded.attitudes is not None
+
+
+@pytest.mark.parametrize("attitude", [True, False])
+def test_a_vehicle_with_sensors_and_a_filter_flies_mujoco_as_the_native_loop(attitude):
+    """``paper-realistic`` (thrust limit, 20 ms lag, 250 Hz control, 5 ms delay, noise, Kalman
+    filter; with and without the attitude layer): MuJoCo runs the native vehicle path on its
+    own states, so the series match the native run's as the ideal vehicle's do.
+
+    Measured over 1 s: rod 2.5e-9 m (attitude layer) and 7.9e-11 m (point mass) apart, applied
+    forces 8.7e-8 N; the limit flags are the same at every sample."""
+    sc = tl.Scenario.preset("paper-realistic").replace({"solver.duration": 1.0,
+                                                        "attitude.enabled": attitude})
+    native = _quiet(tl.simulate, sc)
+    mj = _quiet(tl.simulate, sc, engine="mujoco")
+    assert native.ok and mj.ok
+    assert np.abs(mj.states["x_r"] - native.states["x_r"]).max() <= 1e-8
+    np.testing.assert_allclose(mj.applied_forces, native.applied_forces, rtol=0, atol=1e-6)
+    np.testing.assert_array_equal(mj.limits, native.limits)
+    assert mj.limited_fraction()["thrust"][0] > 0.0  # the limit is met, on both engines
+    # the noise reaches the law: without [sensors] the run is another one
+    exact = _quiet(tl.simulate, sc.replace({"sensors": {}, "estimator": {}}), engine="mujoco")
+    assert np.abs(exact.states["x_r"] - mj.states["x_r"]).max() > 1e-5

@@ -56,6 +56,7 @@ from twinlift.geometry import norm, vec
 from twinlift.guards import fault_after_record, fault_before_record
 from twinlift.layout import ERROR_NAMES, F_R_1, INT_RK4
 from twinlift.mujoco.model import StateMap, check_supported, model_xml, require_mujoco
+from twinlift.mujoco.vehicle_path import NativeCommands, needs_native_path
 from twinlift.result import Result
 
 __all__ = ["MujocoSystem", "simulate_mujoco", "INTEGRATORS"]
@@ -325,6 +326,7 @@ class _Loop:
         self.callback = _StageControl(system, controller, stagewise, dist) \
             if (stagewise or dist is not None) else None
         self.X = system.state()
+        self.native = NativeCommands(prep) if needs_native_path(prep.model) else None
         self.xm = np.zeros(24)
         self.cables = np.zeros((2, 2))
         self.recorded = 0
@@ -358,24 +360,33 @@ class _Loop:
 
         system, X, opts = self.system, self.X, self.opts
         t = k * opts.dt
-        command = self.controller.step(t, X)
-        self.command = command
+        if self.native is not None:  # the native vehicle path (mujoco/vehicle_path.py)
+            sample = self.native.evaluate(k, X)
+            n_1, n_2 = sample.n_1, sample.n_2
+            problem, index, value = sample.problem, sample.index, sample.value
+            forces, moments, err = self.native.forces, self.native.moments, self.native.errors
+        else:
+            command = self.controller.step(t, X)
+            self.command = command
+            err = np.fromiter(command.errors.values(), dtype=float, count=len(ERROR_NAMES))
+            problem, index, value = _problem(command)
+            n_1, n_2 = (float(v) for v in command.cable_force)
+            forces = np.ascontiguousarray(command.force)
+            moments = np.ascontiguousarray(command.M)
         if self.callback is not None:  # mj_forward calls it: stage 0 of this sample
             self.callback.start(k)
         system.forward(t)
         T = system.tensions()
-        err = np.fromiter(command.errors.values(), dtype=float, count=len(ERROR_NAMES))
-        problem, index, value = _problem(command)
-        n_1, n_2 = (float(v) for v in command.cable_force)
-        forces = np.ascontiguousarray(command.force)
-        moments = np.ascontiguousarray(command.M)
         code, index, value = fault_before_record(n_1, n_2, problem, index, value, forces,
                                                  moments, float(T[0]), float(T[1]), err,
                                                  opts.min_cable_force, self.model.attitude_on)
         if code != 0:
             self._stop(code, k, index, value)
             return False
-        self._record(k, command, T, err)
+        if self.native is not None:
+            self.native.record(self.out, k, X, sample, T)
+        else:
+            self._record(k, command, T, err)
         self.recorded = k + 1
         self._transition(C_SLACK_1, k, 1, float(T[0]))
         self._transition(C_SLACK_2, k, 2, float(T[1]))
@@ -413,7 +424,13 @@ class _Loop:
         """One ``mj_step`` from sample k; False (with an event) on a non-finite state."""
 
         system = self.system
-        system.set_command(self.command)
+        if self.native is None:
+            system.set_command(self.command)
+        elif self.model.attitude_on:  # the applied thrust f_j R_j e3: its magnitude and M_j
+            system.set_inputs(f=np.linalg.norm(self.native.forces, axis=1),
+                              M=self.native.moments)
+        else:
+            system.set_inputs(u=self.native.forces)
         if self.callback is not None:
             self.callback.start(k)
         system.step(k * self.opts.dt)

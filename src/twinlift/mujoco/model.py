@@ -90,18 +90,6 @@ def check_supported(sc) -> None:
         raise ScenarioError(f"model = {sc.model!r}: engine = 'mujoco' simulates elastic cables "
                             "(spatial tendons); allowed: 'elastic' (set model = \"elastic\" and "
                             "the [cable] table)", field="model")
-    if sc.vehicle.active:
-        raise ScenarioError("vehicle: engine = 'mujoco' flies the ideal vehicle only (no limits, "
-                            "rate, delay or lag yet); remove [vehicle] or use engine = 'native'",
-                            field="vehicle")
-    if sc.sensors.active:
-        raise ScenarioError("sensors: engine = 'mujoco' gives the controller the exact state "
-                            "(no [sensors] yet); remove [sensors] or use engine = 'native'",
-                            field="sensors")
-    if sc.estimator.active:
-        raise ScenarioError("estimator: engine = 'mujoco' gives the controller the exact state "
-                            "(no [estimator] yet); remove [estimator] or use engine = 'native'",
-                            field="estimator")
 
 
 def _f(x: float) -> str:
