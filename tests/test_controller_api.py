@@ -277,3 +277,65 @@ def test_the_package_exports_the_names():
     for name in ("Controller", "Command", "Plant", "State"):
         assert name in dir(tl) and name in tl.__all__
     assert tl.Controller.__module__ == "twinlift.controller"
+
+
+def _fly_with_vehicle(sc):
+    """The loop of docs/controller.md with ``[vehicle]``: the controller at its control
+    instants only (its nominal period the vehicle's), the plant applying the vehicle."""
+    h = sc.solver.dt
+    every = sc.vehicle.control_steps(h)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", tl.InitialStateProjectedWarning)
+        ctrl = tl.Controller.from_scenario(sc, dt=h * every)
+        plant = tl.Plant.from_scenario(sc)
+    state = plant.initial_state()
+    states, applied, limits = [], [], []
+    for k in range(sc.solver.n_steps + 1):
+        if k % every == 0:
+            command = ctrl.step(k * h, state)
+        states.append(state.to_array().copy())
+        if k < sc.solver.n_steps:
+            state = plant.step(state, command, h, t=k * h)
+            applied.append(plant.applied["forces"])
+            limits.append(plant.applied["limits"])
+    return np.array(states), np.array(applied), np.array(limits)
+
+
+@pytest.mark.parametrize("changes", [
+    {"attitude.enabled": True},
+    {"attitude.enabled": False, "vehicle.max_tilt": 0.5},
+], ids=["attitude-layer", "point-mass"])
+def test_a_plant_with_a_vehicle_in_a_python_loop_equals_simulate(changes):
+    sc = tl.Scenario.preset("paper-full").replace({
+        "solver.integrator": "rk4-zoh", "solver.duration": 0.5,
+        "vehicle": {"thrust_max": 18.5, "motor_time_constant": 0.02, "control_rate": 250.0,
+                    "delay": 0.005}, **changes})
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", tl.InitialStateProjectedWarning)
+        res = tl.simulate(sc)
+    assert res.ok
+    states, applied, limits = _fly_with_vehicle(sc)
+    np.testing.assert_array_equal(states[:, :STATE_SIZE], res.plant_state)
+    np.testing.assert_array_equal(applied, res.applied_forces[:-1])
+    np.testing.assert_array_equal(limits, res.limits[:-1])
+    assert (limits.astype(int) & tl.Result.LIMIT_FLAGS["thrust"]).any()  # the limit is met
+
+
+def test_a_plant_with_a_vehicle_names_what_it_cannot_take():
+    sc = tl.Scenario.preset("paper-full").replace({
+        "solver.integrator": "rk4-zoh", "vehicle.motor_time_constant": 0.02})
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", tl.InitialStateProjectedWarning)
+        plant = tl.Plant.from_scenario(sc)
+        command = tl.Controller.from_scenario(sc).step(0.0, plant.initial_state())
+        with pytest.raises(tl.ScenarioError, match=r"dt = 0\.002: with \[vehicle\]") as e:
+            plant.step(plant.initial_state(), command, 0.002)
+        assert e.value.field == "dt"
+        with pytest.raises(tl.ScenarioError, match="vehicle.max_tilt") as e:
+            tl.Plant.from_scenario(sc.replace({"vehicle.max_tilt": 0.5}))
+        assert e.value.field == "vehicle.max_tilt"
+    assert plant.applied is None
+    plant.step(plant.initial_state(), command, sc.solver.dt)
+    assert plant.applied["forces"].shape == (2, 3)
+    plant.reset()
+    assert plant.applied is None

@@ -296,10 +296,9 @@ def test_a_sweep_of_a_knob_the_scenario_does_not_set_names_it():
     assert e.value.field == "sweep.vehicle.thrust_max"
 
 
-def test_plant_refuses_a_vehicle_and_the_controller_ignores_it():
+def test_the_controller_ignores_the_vehicle():
+    """(tl.Plant applies it: tests/test_controller_api.py)"""
     sc = _full(duration=0.1, thrust_max=20.0)
-    with pytest.raises(tl.ScenarioError, match="vehicle"):
-        tl.Plant.from_scenario(sc)
     ideal = tl.Controller.from_scenario(_full(duration=0.1))
     limited = tl.Controller.from_scenario(sc)
     x = tl.Plant.from_scenario(_full(duration=0.1)).initial_state()

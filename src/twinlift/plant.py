@@ -38,6 +38,14 @@ class Plant:
     ``M`` (2, 3) N m). Without the attitude layer the force on quadrotor j is ``u_j`` (world
     frame). With it, the force is ``f_j R_j e3`` with ``R_j`` the attitude *of the state being
     differentiated* (the thrust turns with the body) and the body moment is ``M_j``.
+
+    **Vehicle.** With ``[vehicle]`` the command passes the vehicle of ``docs/vehicle.md`` in
+    :meth:`step` (not in :meth:`rhs`, which takes applied inputs): it is taken at the control
+    instants only (every ``1/(control_rate dt)``-th step; call the controller there), limited
+    (thrust, moments, rotors; the tilt of ``u_j`` without the attitude layer), delayed and
+    lagged, by the engine's own compiled code. The plant then has a memory: one
+    :meth:`step` per time step, in order (:meth:`reset` starts again); :attr:`applied` is what
+    the last step applied.
     """
 
     def __init__(self, scenario, *, integrator: str | None = None):
@@ -45,11 +53,13 @@ class Plant:
         from twinlift.engine.controllers import plant_for, uses_reduced_plant
         from twinlift.engine.series import initial_plant_state
 
-        if scenario.vehicle.active:
+        if scenario.vehicle.max_tilt is not None and scenario.attitude.enabled:
             raise ScenarioError(
-                "vehicle: tl.Plant models the ideal vehicle only (no limits, rate, delay or lag "
-                "yet); tl.simulate and tl.simulate_batch run [vehicle] (docs/vehicle.md)",
-                field="vehicle")
+                f"vehicle.max_tilt = {scenario.vehicle.max_tilt!r}: with the attitude layer the "
+                "tilt limit bounds the desired attitude inside the controller, which "
+                "tl.Controller computes without it; tl.Plant applies the thrust, moment and "
+                "rotor limits, the rate, the delay and the lag (docs/controller.md)",
+                field="vehicle.max_tilt")
         if scenario.sensors.active:
             raise ScenarioError(
                 "sensors: tl.Plant is the plant only; the measurement belongs to the loop you "
@@ -77,6 +87,27 @@ class Plant:
         self._dist = scenario.disturbance if scenario.disturbance.active else None
         self._ws = None
         self._rhs_out = np.zeros(FULL_SIZE)
+        self._vehicle = None  # the vehicle's memory (delay ring, lag), made by the first step
+        self.vehicle_on = bool(scenario.vehicle.active)
+
+    def reset(self) -> None:
+        """Forget the vehicle's memory (delay ring, motor lag, sample count): the next
+        :meth:`step` is the first of a run. Without ``[vehicle]`` a plant has no memory."""
+        self._vehicle = None
+
+    @property
+    def applied(self) -> dict[str, np.ndarray] | None:
+        """``[vehicle]``: what the last :meth:`step` applied — ``forces`` (2, 3) N (world),
+        ``moments`` (2, 3) N m (body) and ``limits`` (2,) (bit flags of
+        :attr:`twinlift.Result.LIMIT_FLAGS`); ``None`` before the first step or without a
+        vehicle."""
+        if self._vehicle is None:
+            return None
+        from twinlift.layout import CMD_SATURATED
+
+        ws = self._vehicle
+        return {"forces": ws.forces.copy(), "moments": ws.moments.copy(),
+                "limits": ws.act_state[2, :, CMD_SATURATED].copy()}
 
     @classmethod
     def from_scenario(cls, scenario, *, integrator: str | None = None) -> Plant:
@@ -129,6 +160,33 @@ class Plant:
             return np.zeros((len(times), 4, 3))
         return self._dist.sample(np.asarray(times, dtype=float))
 
+    def _vehicle_inputs(self, X: np.ndarray, command, dt: float) -> None:
+        """One sample of the vehicle (``engine.vehicle.take_command``) into its workspace."""
+        from twinlift.engine.plants import new_workspace, queue_length
+        from twinlift.engine.vehicle import take_command
+
+        h = self.scenario.solver.dt
+        if abs(dt - h) > 1e-9 * h:
+            raise ScenarioError(f"dt = {dt!r}: with [vehicle] Plant.step takes the scenario's "
+                                f"step (solver.dt = {h!r} s), on which the delay and the lag "
+                                "are built", field="dt")
+        u = np.ascontiguousarray(command.u, dtype=float)
+        if u.shape != (2, 3):
+            raise ScenarioError(f"command.u: shape {u.shape}; allowed: (2, 3) (one state)",
+                                field="command.u")
+        if self._model.attitude_on:
+            f = np.ascontiguousarray(command.f, dtype=float)
+            M = np.ascontiguousarray(command.M, dtype=float)
+            if f.shape != (2,) or M.shape != (2, 3):
+                raise ScenarioError(f"command.f, command.M: shapes {f.shape}, {M.shape}; "
+                                    "allowed: (2,) and (2, 3)", field="command")
+        else:
+            f, M = np.zeros(2), np.zeros((2, 3))
+        if self._vehicle is None:
+            self._vehicle = new_workspace(FULL_SIZE, np.zeros((0, FULL_SIZE)),
+                                          queue_length(self._model))
+        take_command(self._model, X, u, f, M, self._vehicle)
+
     # ---------------------------------------------------------------- dynamics
     def rhs(self, t: float, state, command) -> np.ndarray:
         """dX/dt (n,) at time ``t`` (s) under ``command`` (inputs as in the class docstring)."""
@@ -163,7 +221,11 @@ class Plant:
         if self._ws is None:
             self._ws = new_workspace(self.size, np.zeros((0, self.size)))
         ws = self._ws
-        ws.forces[:], ws.moments[:] = self._inputs(X, command)
+        if self.vehicle_on:
+            self._vehicle_inputs(X, command, dt)
+            ws.forces[:], ws.moments[:] = self._vehicle.forces, self._vehicle.moments
+        else:
+            ws.forces[:], ws.moments[:] = self._inputs(X, command)
         dist = np.ascontiguousarray(self._disturbance([t, t + 0.5 * dt, t + dt]))
         # the first slope: the full plant reads it from ws.slopes[0], the reduced one re-forms
         # it from the sample's tensions (engine.plants)

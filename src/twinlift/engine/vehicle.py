@@ -40,6 +40,7 @@ from twinlift.layout import (
     CMD_SATURATED,
     CMD_SIZE,
     CMD_U,
+    F_R_1,
     V_ALPHA,
     V_DELAY_STEPS,
     V_F_MAX,
@@ -261,6 +262,28 @@ def apply_vehicle(model, ws):
         for c in range(CMD_F, top):  # y at the next sample: one exact step of τ ẏ = c − y
             lag[j, c] = effective[c] + (lag[j, c] - effective[c]) * alpha
     ws.act_count[0] = k + 1
+
+
+@njit(**OUTLINED)
+def take_command(model, X, u, f, M, ws):
+    """The vehicle of :class:`twinlift.Plant`: the command ``u`` (2, 3) N, ``f`` (2,) N and
+    ``M`` (2, 3) N m (the attitude layer's) is issued at a control instant (the tilt limit
+    flags ``u``; thrust, moment and rotor limits as in the native loop) and ignored in
+    between; then one sample of delay and lag into ``ws.forces``/``ws.moments`` at the full
+    state ``X`` (48,)."""
+    vehicle = model.vehicle
+    if model.attitude_on:
+        for j in range(2):  # the current attitudes: the applied force is f_j R_j e3
+            for r in range(3):
+                for c in range(3):
+                    ws.R[j, r, c] = X[F_R_1 + 12 * j + 3 * r + c]
+    if control_instant(vehicle, ws.act_count):
+        latest = ws.act_state[0]
+        for j in range(2):
+            u_j, tilted = limit_tilt(vec(u[j], 0), vehicle)
+            latest[j, CMD_SATURATED] = LIMIT_TILT if tilted else 0
+            issue_command(vehicle, model.attitude_on, u_j, f[j], vec(M[j], 0), latest[j])
+    apply_vehicle(model, ws)
 
 
 @njit(**PART)
