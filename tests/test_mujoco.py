@@ -436,6 +436,7 @@ def test_a_vehicle_with_sensors_and_a_filter_flies_mujoco_as_the_native_loop(att
     np.testing.assert_allclose(mj.applied_forces, native.applied_forces, rtol=0, atol=1e-6)
     np.testing.assert_array_equal(mj.limits, native.limits)
     assert mj.limited_fraction()["thrust"][0] > 0.0  # the limit is met, on both engines
+    assert mj.events == native.events and any(e.kind == "limit_active" for e in mj.events)
     # the noise reaches the law: without [sensors] the run is another one
     exact = _quiet(tl.simulate, sc.replace({"sensors": {}, "estimator": {}}), engine="mujoco")
     assert np.abs(exact.states["x_r"] - mj.states["x_r"]).max() > 1e-5

@@ -72,6 +72,38 @@ def test_thrust_and_tilt_limits_hold_on_the_applied_forces_and_are_recorded():
     assert r.summary()["limited_fraction"] == fractions
 
 
+def _expected_limit_events(limits: np.ndarray) -> list[tuple]:
+    """(kind, step, quadrotor, flags) of every change of the recorded flags, quadrotor 1 first
+    at each sample, the onsets before the releases (the loop's order)."""
+    out = []
+    previous = np.zeros(2, dtype=int)
+    for k, row in enumerate(limits.astype(int)):
+        for j in range(2):
+            now, before = row[j], previous[j]
+            if now & ~before:
+                out.append(("limit_active", k, j + 1, now & ~before))
+            if before & ~now:
+                out.append(("limit_released", k, j + 1, before & ~now))
+        previous = row
+    return out
+
+
+def test_limits_becoming_active_and_released_are_events():
+    r = _run(_paper(duration=2.0, thrust_max=14.0, thrust_min=2.0, max_tilt=0.4))
+    events = [(e.kind, e.step, e.index, int(e.value)) for e in r.events
+              if e.kind.startswith("limit_")]
+    expected = _expected_limit_events(r.limits)
+    assert len(expected) >= 4  # both limits come on and go off
+    assert events == expected
+    first = next(e for e in r.events if e.kind == "limit_active")
+    assert first.step == 0 and not first.fatal
+    assert first.message == "quadrotor 1: thrust limit active at t = 0 s"
+    assert any(flags & 2 for kind, _, _, flags in events if kind == "limit_active")  # tilt
+    kinds = [e["kind"] for e in r.summary()["events"]]
+    assert kinds.count("limit_active") == sum(1 for e in expected if e[0] == "limit_active")
+    assert tl.simulate(_paper(duration=0.2), progress=False).events == ()  # ideal: none
+
+
 def test_the_tilt_limit_keeps_magnitude_and_vertical_plane():
     from twinlift.engine.vehicle import limit_tilt
 

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from twinlift.layout import ERROR_NAMES
+from twinlift.layout import ERROR_NAMES, LIMIT_NAMES
 
 EV_TENSION_NEGATIVE = 1  # reduced model: predicted T_j < 0 (taut-cable model invalid); run goes on
 EV_TENSION_RESTORED = 2  # T_j >= 0 again after EV_TENSION_NEGATIVE
@@ -25,6 +25,8 @@ EV_HEADING_SINGULAR = 8  # attitude layer: heading b1d parallel to the thrust ax
 EV_CABLE_SLACK = 9  # tension-only elastic cable went slack (T = 0); run goes on
 EV_CABLE_TAUT = 10  # it pulls again
 EV_SOLVER_FAILED = 11  # the adaptive integrator (SciPy) gave up; fatal
+EV_LIMIT_ACTIVE = 12  # [vehicle]: limits (value: their bit flags) became active on quadrotor j
+EV_LIMIT_RELEASED = 13  # they are inactive again
 
 MAX_EVENTS = 1024
 
@@ -48,6 +50,8 @@ EVENT_KINDS: dict[int, tuple[str, bool]] = {
     EV_CABLE_SLACK: ("cable_slack", False),
     EV_CABLE_TAUT: ("cable_taut", False),
     EV_SOLVER_FAILED: ("solver_failed", True),
+    EV_LIMIT_ACTIVE: ("limit_active", False),
+    EV_LIMIT_RELEASED: ("limit_released", False),
 }
 
 #: fatal[code], for the kernels (numba reads a global array as a constant)
@@ -87,7 +91,8 @@ def push_event(events_code, events_step, events_index, events_value, n_events, c
 
 @dataclass(frozen=True)
 class Event:
-    """One event. ``index`` is the cable (1, 2), an error-norm index, or a quantity code."""
+    """One event. ``index`` is the cable or quadrotor (1, 2), an error-norm index, or a quantity
+    code; ``value`` its size (a limit event: the bit flags of the limits, ``LIMIT_NAMES``)."""
 
     kind: str
     time: float  # s
@@ -132,6 +137,10 @@ def _message(code: int, time: float, index: int, value: float) -> str:
                 f"(|b3 x b1d| = {value:.3g}): the desired attitude is undefined")
     if code == EV_SOLVER_FAILED:
         return f"the adaptive integrator failed {at}"
+    if code in (EV_LIMIT_ACTIVE, EV_LIMIT_RELEASED):
+        names = ", ".join(name for bit, name in enumerate(LIMIT_NAMES) if int(value) & (1 << bit))
+        state = "active" if code == EV_LIMIT_ACTIVE else "released"
+        return f"quadrotor {index}: {names} limit {state} {at}"
     return f"event code {code} {at}"
 
 

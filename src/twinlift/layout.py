@@ -181,3 +181,5 @@ CMD_F = 3  # the thrust magnitude after the limits, N
 CMD_AUX = 4  # point-mass: unit thrust direction; attitude layer: body moment M_j, N m (3)
 CMD_SATURATED = 7  # limits active: 1 thrust magnitude, 2 tilt, 4 moment, 8 rotor (bit flags)
 CMD_SIZE = 8
+#: the vehicle's limits by bit of CMD_SATURATED (bit i: 2**i)
+LIMIT_NAMES = ("thrust", "tilt", "moment", "rotor")

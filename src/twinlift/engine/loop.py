@@ -34,6 +34,7 @@ from twinlift.engine.record import (
     C_FATAL_STEP,
     C_FATAL_VALUE,
     C_FIRST_NEGATIVE,
+    C_LIMITS_1,
     C_N_EVENTS,
     C_N_NEGATIVE,
     C_N_RECORDED,
@@ -49,6 +50,8 @@ from twinlift.engine.structs import Model, Signals, Workspace
 from twinlift.events import (
     EV_CABLE_SLACK,
     EV_CABLE_TAUT,
+    EV_LIMIT_ACTIVE,
+    EV_LIMIT_RELEASED,
     EV_NON_FINITE,
     EV_TENSION_NEGATIVE,
     EV_TENSION_RESTORED,
@@ -57,7 +60,7 @@ from twinlift.events import (
     push_event,
 )
 from twinlift.guards import all_finite, fault_after_record, fault_before_record, is_slack
-from twinlift.layout import INT_EULER, INT_REPLAY
+from twinlift.layout import CMD_SATURATED, INT_EULER, INT_REPLAY, V_ON
 
 __all__ = ["run_loop", "loop_for", "advance_for", "disturbance_rows", "run_rows", "Workspace"]
 
@@ -143,6 +146,26 @@ def stop_run(events, carry, n_events, code, step, index, value):
 
 
 @njit(cache=True, nogil=True, inline="always")
+def limit_transitions(events, carry, n_events, k, ws):
+    """``[vehicle]``: an event per quadrotor when limits become active (``EV_LIMIT_ACTIVE``) or
+    inactive (``EV_LIMIT_RELEASED``) in the command applied at sample k, its value the flags
+    that changed; returns the new event count (``carry[C_LIMITS_j]`` holds the flags)."""
+    for j in range(2):
+        now = int(ws.act_state[2, j, CMD_SATURATED])
+        before = int(carry[C_LIMITS_1 + j])
+        if now == before:
+            continue
+        carry[C_LIMITS_1 + j] = now
+        if now & ~before:
+            n_events = push_event(events[0], events[1], events[2], events[3], n_events,
+                                  EV_LIMIT_ACTIVE, k, j + 1, float(now & ~before))
+        if before & ~now:
+            n_events = push_event(events[0], events[1], events[2], events[3], n_events,
+                                  EV_LIMIT_RELEASED, k, j + 1, float(before & ~now))
+    return n_events
+
+
+@njit(cache=True, nogil=True, inline="always")
 def cable_transition(events, carry, n_events, slot, k, j, T, tension_only):
     """Slack / taut (tension-only) or negative / positive tension events of cable j; returns
     the new event count (``carry[slot]`` holds the cable's state)."""
@@ -189,6 +212,8 @@ def _run_loop(model, opts, sig, X, k_start, k_stop, ws, out, carry, events):
                                model.tension_only)
         n_events = cable_transition(events, carry, n_events, C_SLACK_2, k, 2, sample.T_2,
                                model.tension_only)
+        if model.vehicle[V_ON] != 0.0:
+            n_events = limit_transitions(events, carry, n_events, k, ws)
         gap = plant_separation(model, X, ws) if opts.min_separation > 0.0 else np.inf
         code, index, value = fault_after_record(ws.err, opts.divergence_limit,
                                                 opts.min_separation, gap)

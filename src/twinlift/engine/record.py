@@ -42,7 +42,9 @@ C_FATAL_STEP = 6
 C_FATAL_INDEX = 7
 C_FATAL_VALUE = 8
 C_N_RECORDED = 9  # samples recorded
-CARRY_SIZE = 10
+C_LIMITS_1 = 10  # bit flags of quadrotor 1's active vehicle limits at the last sample
+C_LIMITS_2 = 11
+CARRY_SIZE = 12
 
 
 def new_carry() -> np.ndarray:

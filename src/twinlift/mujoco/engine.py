@@ -33,7 +33,7 @@ from twinlift.control.attitude import attitude_errors, desired_rates_backward
 from twinlift.controller import Controller
 from twinlift.engine import driver
 from twinlift.engine.compile import compile_scenario
-from twinlift.engine.loop import cable_transition, stop_run
+from twinlift.engine.loop import cable_transition, limit_transitions, stop_run
 from twinlift.engine.plants import measure
 from twinlift.engine.record import (
     C_N_EVENTS,
@@ -390,6 +390,10 @@ class _Loop:
         self.recorded = k + 1
         self._transition(C_SLACK_1, k, 1, float(T[0]))
         self._transition(C_SLACK_2, k, 2, float(T[1]))
+        if self.native is not None:  # the vehicle's limit events, as the native loop's
+            carry = self.carry
+            carry[C_N_EVENTS] = limit_transitions(self.events, carry, np.int64(carry[C_N_EVENTS]),
+                                                  k, self.native.ws)
         gap = float(np.linalg.norm(X[6:9] - X[0:3])) if opts.min_separation > 0.0 else np.inf
         code, index, value = fault_after_record(err, opts.divergence_limit, opts.min_separation,
                                                 gap)
