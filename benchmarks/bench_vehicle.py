@@ -7,8 +7,8 @@ thread, median), after a warm-up run of each (Numba compiles on first use):
 
 * ``paper-full`` (elastic cables, attitude layer), ``rk4-zoh``: the same 48-slot plant with and
   without the vehicle — the cost of the vehicle's path itself;
-* ``paper`` (Euler): the ideal run uses the 24-slot reduced plant, a vehicle moves it to the
-  48-slot full plant — the cost a user of the paper's setup sees.
+* ``paper`` (Euler): the 24-slot reduced plant; with a vehicle it runs its own compiled loop
+  (``reduced_vehicle_evaluate``) — the cost a user of the paper's setup sees.
 
 Vehicle: thrust limit 15 N, tilt 0.6 rad, moments 0.1 N m, control at 100 Hz, 10 ms delay,
 30 ms motor lag; "vehicle+sensors" adds noise and bias on every measured channel (the law then

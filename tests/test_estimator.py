@@ -39,6 +39,36 @@ def test_the_gains_are_the_limit_of_the_kalman_recursion():
     np.testing.assert_allclose(kalman_gains(h, q, 0.0, 0.0), np.eye(2), atol=1e-9)
 
 
+def test_the_gains_solve_the_riccati_equation_and_agree_with_scipy():
+    """Random (h, q, σ_p, σ_r) over six decades: the prior covariance behind kalman_gains
+    solves its DARE to 1e-14 (relative residual) and the gains equal those of SciPy's
+    ``solve_discrete_are`` (whose own residual is up to ~1e-12 here) to 1e-8."""
+    from scipy.linalg import solve_discrete_are
+
+    from twinlift.vehicle_options import _riccati_doubling
+
+    rng = np.random.default_rng(11)
+    compared = 0
+    for _ in range(100):
+        h, q = 10 ** rng.uniform(-4, -1), 10 ** rng.uniform(-3, 3)
+        s_p, s_r = 10 ** rng.uniform(-6, 0, 2)
+        F = np.array([[1.0, h], [0.0, 1.0]])
+        Q = q * np.array([[h**3 / 3, h * h / 2], [h * h / 2, h]])
+        R = np.diag([s_p**2, s_r**2])
+        P = np.array(_riccati_doubling(tuple(F.T.ravel()), tuple(np.linalg.inv(R).ravel()),
+                                       tuple(Q.ravel()))).reshape(2, 2)
+        residual = F @ P @ F.T - F @ P @ np.linalg.inv(P + R) @ P @ F.T + Q - P
+        assert np.abs(residual).max() <= 1e-14 * np.abs(P).max()
+        try:
+            P_scipy = solve_discrete_are(F.T, np.eye(2), Q, R)
+        except ValueError:  # SciPy's QZ reordering gives up on the most ill-conditioned cases
+            continue
+        compared += 1
+        np.testing.assert_allclose(kalman_gains(h, q, s_p, s_r),
+                                   P_scipy @ np.linalg.inv(P_scipy + R), rtol=0, atol=1e-8)
+    assert compared >= 95
+
+
 def _kinematic_state(t: float) -> np.ndarray:
     """A reduced state of a rod moving at constant velocity and directions turning at constant
     rates (the estimator's model, exactly): (24,)."""

@@ -71,9 +71,10 @@ def lanes_apply(problem: BatchProblem, arrays: BatchArrays | None = None) -> boo
     """Whether the structure-of-arrays fast path runs this problem (the reduced plant with
     explicit Euler, exact feed-forward, no per-sample random disturbance channel and, in
     ``arrays``, no row with a vehicle); else the scenario-per-thread one."""
-    reduced = plant_for(batch_model(problem, arrays), problem.compiled.controller) is REDUCED
-    return (reduced and problem.method == INT_EULER and problem.ff_mode == FF_EXACT
-            and not problem.random_channel.any())
+    model = batch_model(problem, arrays)
+    reduced = plant_for(model, problem.compiled.controller) is REDUCED
+    return (reduced and model.vehicle[V_ON] == 0.0 and problem.method == INT_EULER
+            and problem.ff_mode == FF_EXACT and not problem.random_channel.any())
 
 
 def run_arrays(problem: BatchProblem, arrays: BatchArrays, *, parallel: bool = True,

@@ -51,24 +51,27 @@ def controller_data(scenario) -> np.ndarray:
 
 def uses_reduced_plant(model) -> bool:
     """Whether ``model`` runs on the 24-slot reduced plant: the paper's setup (reduced model,
-    thrust forces applied as commanded, the ideal vehicle); everything else runs the 48-slot
-    full plant."""
-    return (model.plant == MODEL_REDUCED and not model.attitude_on
-            and model.vehicle[V_ON] == 0.0)
+    point-mass quadrotors, with or without a vehicle); everything else runs the 48-slot full
+    plant."""
+    return model.plant == MODEL_REDUCED and not model.attitude_on
 
 
 def plant_for(model, kind: str = "geometric", *, full: bool = False) -> Plant:
     """The plant that runs ``model`` with the control law ``kind`` (see
     :func:`uses_reduced_plant`); ``full``: the 48-slot plant in any case (the adaptive path)."""
     reduced = uses_reduced_plant(model) and not full
+    vehicle = bool(model.vehicle[V_ON] != 0.0)
     if kind == "geometric":
-        return plants.REDUCED if reduced else plants.FULL
+        if reduced:
+            return plants.REDUCED_VEHICLE if vehicle else plants.REDUCED
+        return plants.FULL
     law, _ = CONTROLLERS[kind]
     if reduced:
         part = plants.PART
-        return Plant(f"reduced_{kind}",
-                     bound_copy(plants.reduced_evaluate.py_func, kind, part, controller_law=law),
-                     bound_copy(plants.reduced_slope.py_func, kind, part, controller_law=law),
+        base = plants.REDUCED_VEHICLE if vehicle else plants.REDUCED
+        return Plant(f"{base.name}_{kind}",
+                     bound_copy(base.evaluate.py_func, kind, part, controller_law=law),
+                     bound_copy(base.slope.py_func, kind, part, controller_law=law),
                      plants.reduced_retract, plants.reduced_separation)
     commands = bound_copy(plants.full_commands.py_func, kind, plants.PART, controller_law=law)
     part = plants.PART

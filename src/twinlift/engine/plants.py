@@ -172,6 +172,59 @@ def reduced_slope(model, opts, X, stage, s, xd, qd, i_stage, dist_row, ws, sampl
     reduced_rhs_disturbed(stage, u_1, u_2, model.p_plant, dist_row, out)
 
 
+# --- the reduced plant with a vehicle (point-mass quadrotors; its own compiled loop) ---------
+
+
+@njit(**PART)
+def reduced_vehicle_evaluate(model, opts, X, xd_row, qd_row, dist_row, ws):
+    """:func:`reduced_evaluate` with the vehicle path of :func:`full_commands` (the
+    controller at its rate, on the measurement and the filter with ``[sensors]``, the command
+    limited, delayed and lagged into ``ws.forces``); the tensions are those of the applied
+    forces, the sample's ``u_j`` the latest issued commands."""
+    vehicle = model.vehicle
+    if not control_instant(vehicle, ws.act_count):
+        _, _, n_1, n_2 = controller_law(model, X, xd_row, qd_row, ws.err, True)
+        u_1, u_2 = held_thrusts(ws)
+    else:
+        if vehicle[V_SENSE_ON] != 0.0 or vehicle[V_EST_ON] != 0.0:
+            controller_law(model, X, xd_row, qd_row, ws.err, True)  # the true errors, recorded
+            for i in range(STATE_SIZE):
+                ws.xm[i] = X[i]
+            if vehicle[V_SENSE_ON] != 0.0:
+                measure_with_noise(vehicle, ws.act_count[0], ws.xm)
+            if vehicle[V_EST_ON] != 0.0:
+                estimate(vehicle, ws.est, ws.xm)
+            u_1, u_2, n_1, n_2 = controller_law(model, ws.xm, xd_row, qd_row, ws.err, False)
+        else:
+            u_1, u_2, n_1, n_2 = controller_law(model, X, xd_row, qd_row, ws.err, True)
+        latest = ws.act_state[0]
+        u_1, tilted_1 = limit_tilt(u_1, vehicle)
+        u_2, tilted_2 = limit_tilt(u_2, vehicle)
+        latest[0, CMD_SATURATED] = LIMIT_TILT if tilted_1 else 0
+        latest[1, CMD_SATURATED] = LIMIT_TILT if tilted_2 else 0
+        no_moment = (0.0, 0.0, 0.0)
+        issue_command(vehicle, False, u_1, 0.0, no_moment, ws.act_state[0, 0])
+        issue_command(vehicle, False, u_2, 0.0, no_moment, ws.act_state[0, 1])
+    apply_vehicle(model, ws)
+    force_r, torque_r, _, _ = disturbance_terms(X, dist_row)
+    T_1, T_2 = solve_tensions_disturbed(X, vec(ws.forces[0], 0), vec(ws.forces[1], 0),
+                                        model.p_plant, force_r, torque_r)
+    return Sample(n_1, n_2, u_1, u_2, T_1, T_2, 0, 0, 0.0)
+
+
+@njit(**PART)
+def reduced_vehicle_slope(model, opts, X, stage, s, xd, qd, i_stage, dist_row, ws, sample,
+                          out):
+    """Stage ``s`` slope of the reduced plant holding the applied forces ``ws.forces``
+    (``euler``/``rk4-zoh``: a vehicle holds its inputs over the step)."""
+    a_1, a_2 = vec(ws.forces[0], 0), vec(ws.forces[1], 0)
+    if s == 0:
+        reduced_rhs_given_tensions(X, a_1, a_2, sample.T_1, sample.T_2, model.p_plant,
+                                   dist_row, out)
+        return
+    reduced_rhs_disturbed(stage, a_1, a_2, model.p_plant, dist_row, out)
+
+
 @njit(**PART)
 def reduced_retract(model, X):
     """Unit q's and tangent ω's of a reduced state (in place)."""
@@ -490,4 +543,6 @@ def closed_loop_derivative(model, opts, X, xd_row, qd_row, dist_row, ws, out):
 
 #: the two plants, as the loop takes them
 REDUCED = Plant("reduced", reduced_evaluate, reduced_slope, reduced_retract, reduced_separation)
+REDUCED_VEHICLE = Plant("reduced_vehicle", reduced_vehicle_evaluate, reduced_vehicle_slope,
+                        reduced_retract, reduced_separation)
 FULL = Plant("full", full_evaluate, full_slope, full_retract, full_separation)

@@ -224,17 +224,24 @@ def _copy_row(src, dst):
         dst[c] = src[c]
 
 
-@njit(**OUTLINED)
+@njit(**PART)
 def apply_vehicle(model, ws):
     """The applied forces ``ws.forces`` (2, 3) N and moments ``ws.moments`` (2, 3) N m of this
     sample from the latest issued commands ``ws.act_state[0]``: through the delay ring
-    ``ws.act_queue`` and the motor lag ``ws.act_state[2]``; then one sample on."""
-    vehicle = model.vehicle
-    k = ws.act_count[0]
-    queue = ws.act_queue
-    latest = ws.act_state[0]
-    first = ws.act_state[1]
-    lag = ws.act_state[2]
+    ``ws.act_queue`` and the motor lag ``ws.act_state[2]``; then one sample on. (Inlined: it
+    passes only the arrays it needs to the compiled part, since every array of a named tuple
+    argument is reference-counted at each call.)"""
+    _apply_vehicle(model.vehicle, model.attitude_on, ws.act_count, ws.act_queue, ws.act_state,
+                   ws.R, ws.forces, ws.moments)
+
+
+@njit(**OUTLINED)
+def _apply_vehicle(vehicle, attitude_on, act_count, queue, act_state, R, forces, moments):
+    """:func:`apply_vehicle` on the workspace's arrays."""
+    k = act_count[0]
+    latest = act_state[0]
+    first = act_state[1]
+    lag = act_state[2]
     n_queue = queue.shape[0]
     delay = int(vehicle[V_DELAY_STEPS])
     alpha = vehicle[V_ALPHA]
@@ -245,23 +252,23 @@ def apply_vehicle(model, ws):
             _copy_row(latest[j], first[j])
         _copy_row(latest[j], queue[slot, j])
         effective = queue[(k - delay) % n_queue, j] if k >= delay else first[j]
-        top = CMD_AUX + 3 if model.attitude_on else CMD_AUX
+        top = CMD_AUX + 3 if attitude_on else CMD_AUX
         if k == 0:
             for c in range(CMD_F, top):
                 lag[j, c] = effective[c]
         lag[j, CMD_SATURATED] = effective[CMD_SATURATED]
         # over the step: the mean of the exact response y(t) (the impulse of the lag, exactly)
         thrust = effective[CMD_F] + (lag[j, CMD_F] - effective[CMD_F]) * mean
-        if model.attitude_on:
-            store(ws.forces[j], 0, scale(thrust, column(ws.R[j], 2)))
+        if attitude_on:
+            store(forces[j], 0, scale(thrust, column(R[j], 2)))
             for c in range(3):
                 i = CMD_AUX + c
-                ws.moments[j, c] = effective[i] + (lag[j, i] - effective[i]) * mean
+                moments[j, c] = effective[i] + (lag[j, i] - effective[i]) * mean
         else:
-            store(ws.forces[j], 0, scale(thrust, vec(effective, CMD_AUX)))
+            store(forces[j], 0, scale(thrust, vec(effective, CMD_AUX)))
         for c in range(CMD_F, top):  # y at the next sample: one exact step of τ ẏ = c − y
             lag[j, c] = effective[c] + (lag[j, c] - effective[c]) * alpha
-    ws.act_count[0] = k + 1
+    act_count[0] = k + 1
 
 
 @njit(**OUTLINED)
