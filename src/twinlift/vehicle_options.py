@@ -59,11 +59,6 @@ class RotorOptions(Frozen):
         return np.array([k_f * np.ones(4), k_f * arm * np.sin(theta), -k_f * arm * np.cos(theta),
                          k_m * spin])
 
-    def thrust_range(self) -> tuple[float, float]:
-        """N: the smallest and largest total thrust the four rotors give."""
-        k_f = self.thrust_coefficient
-        return 4.0 * k_f * self.speed_min**2, 4.0 * k_f * self.speed_max**2
-
     def fill(self, out: np.ndarray) -> None:
         """Write the ``V_ROTOR_*`` slots of a (VEH_SIZE,) vehicle array."""
         from twinlift.layout import (

@@ -44,12 +44,11 @@ from twinlift.engine.estimator import EST_SIZE, estimate
 from twinlift.engine.sensors import measure_attitude, measure_with_noise
 from twinlift.engine.structs import OUTLINED, PART, Options, Plant, Sample, Workspace
 from twinlift.engine.vehicle import (
-    LIMIT_TILT,
     apply_vehicle,
     control_instant,
     held_thrusts,
     issue_command,
-    limit_tilt,
+    limit_tilts,
 )
 from twinlift.events import EV_HEADING_SINGULAR, EV_THRUST_SINGULAR
 from twinlift.geometry import (
@@ -73,7 +72,6 @@ from twinlift.layout import (
     A_K_R,
     A_MIN_THRUST,
     A_RATES_BACKWARD,
-    CMD_SATURATED,
     CMD_SIZE,
     E_Q_R,
     E_V_Q1,
@@ -176,6 +174,16 @@ def reduced_slope(model, opts, X, stage, s, xd, qd, i_stage, dist_row, ws, sampl
 
 
 @njit(**PART)
+def measurement_for_law(vehicle, ws):
+    """``ws.xm`` (the exact reduced state on entry) becomes what the law sees at a control
+    instant: the measurement of ``[sensors]``, then the estimate of ``[estimator]``."""
+    if vehicle[V_SENSE_ON] != 0.0:
+        measure_with_noise(vehicle, ws.act_count[0], ws.xm)
+    if vehicle[V_EST_ON] != 0.0:
+        estimate(vehicle, ws.est, ws.xm)
+
+
+@njit(**PART)
 def reduced_vehicle_evaluate(model, opts, X, xd_row, qd_row, dist_row, ws):
     """:func:`reduced_evaluate` with the vehicle path of :func:`full_commands` (the
     controller at its rate, on the measurement and the filter with ``[sensors]``, the command
@@ -190,18 +198,11 @@ def reduced_vehicle_evaluate(model, opts, X, xd_row, qd_row, dist_row, ws):
             controller_law(model, X, xd_row, qd_row, ws.err, True)  # the true errors, recorded
             for i in range(STATE_SIZE):
                 ws.xm[i] = X[i]
-            if vehicle[V_SENSE_ON] != 0.0:
-                measure_with_noise(vehicle, ws.act_count[0], ws.xm)
-            if vehicle[V_EST_ON] != 0.0:
-                estimate(vehicle, ws.est, ws.xm)
+            measurement_for_law(vehicle, ws)
             u_1, u_2, n_1, n_2 = controller_law(model, ws.xm, xd_row, qd_row, ws.err, False)
         else:
             u_1, u_2, n_1, n_2 = controller_law(model, X, xd_row, qd_row, ws.err, True)
-        latest = ws.act_state[0]
-        u_1, tilted_1 = limit_tilt(u_1, vehicle)
-        u_2, tilted_2 = limit_tilt(u_2, vehicle)
-        latest[0, CMD_SATURATED] = LIMIT_TILT if tilted_1 else 0
-        latest[1, CMD_SATURATED] = LIMIT_TILT if tilted_2 else 0
+        u_1, u_2 = limit_tilts(vehicle, u_1, u_2, ws.act_state[0])
         no_moment = (0.0, 0.0, 0.0)
         issue_command(vehicle, False, u_1, 0.0, no_moment, ws.act_state[0, 0])
         issue_command(vehicle, False, u_2, 0.0, no_moment, ws.act_state[0, 1])
@@ -406,20 +407,13 @@ def full_commands(model, opts, X, xd_row, qd_row, ws, at_sample):
     sensed = with_vehicle and (vehicle[V_SENSE_ON] != 0.0 or vehicle[V_EST_ON] != 0.0)
     if sensed:  # the true errors are recorded; the law then runs on the measurement
         controller_law(model, ws.xm, xd_row, qd_row, ws.err, True)
-        if vehicle[V_SENSE_ON] != 0.0:
-            measure_with_noise(vehicle, ws.act_count[0], ws.xm)
-        if vehicle[V_EST_ON] != 0.0:
-            estimate(vehicle, ws.est, ws.xm)
+        measurement_for_law(vehicle, ws)
     u_1, u_2, n_1, n_2 = controller_law(model, ws.xm, xd_row, qd_row, ws.err,
                                         at_sample and not sensed)
     if sensed:  # the exact state again for the guards and the recorder
         measure(model, X, ws.xm, ws.cables)
     if with_vehicle:
-        latest = ws.act_state[0]
-        u_1, tilted_1 = limit_tilt(u_1, vehicle)
-        u_2, tilted_2 = limit_tilt(u_2, vehicle)
-        latest[0, CMD_SATURATED] = LIMIT_TILT if tilted_1 else 0
-        latest[1, CMD_SATURATED] = LIMIT_TILT if tilted_2 else 0
+        u_1, u_2 = limit_tilts(vehicle, u_1, u_2, ws.act_state[0])
     problem = 0
     index = 0
     value = 0.0

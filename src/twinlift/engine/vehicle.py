@@ -88,6 +88,17 @@ def limit_tilt(u, vehicle):
 
 
 @njit(**PART)
+def limit_tilts(vehicle, u_1, u_2, latest):
+    """Both commanded thrust vectors through :func:`limit_tilt`; the tilt flags start the
+    limit flags of the issued commands ``latest`` (2, CMD_SIZE). Returns ``(u_1', u_2')``."""
+    u_1, tilted_1 = limit_tilt(u_1, vehicle)
+    u_2, tilted_2 = limit_tilt(u_2, vehicle)
+    latest[0, CMD_SATURATED] = LIMIT_TILT if tilted_1 else 0
+    latest[1, CMD_SATURATED] = LIMIT_TILT if tilted_2 else 0
+    return u_1, u_2
+
+
+@njit(**PART)
 def _clip(value, low, high):
     """``(clipped value, whether it was clipped)``."""
     if value > high:
@@ -286,10 +297,9 @@ def take_command(model, X, u, f, M, ws):
                     ws.R[j, r, c] = X[F_R_1 + 12 * j + 3 * r + c]
     if control_instant(vehicle, ws.act_count):
         latest = ws.act_state[0]
-        for j in range(2):
-            u_j, tilted = limit_tilt(vec(u[j], 0), vehicle)
-            latest[j, CMD_SATURATED] = LIMIT_TILT if tilted else 0
-            issue_command(vehicle, model.attitude_on, u_j, f[j], vec(M[j], 0), latest[j])
+        u_1, u_2 = limit_tilts(vehicle, vec(u[0], 0), vec(u[1], 0), latest)
+        issue_command(vehicle, model.attitude_on, u_1, f[0], vec(M[0], 0), latest[0])
+        issue_command(vehicle, model.attitude_on, u_2, f[1], vec(M[1], 0), latest[1])
     apply_vehicle(model, ws)
 
 

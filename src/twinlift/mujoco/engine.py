@@ -41,7 +41,12 @@ from twinlift.engine.record import (
     C_SLACK_2,
     new_carry,
 )
-from twinlift.engine.series import initial_plant_state, series_arrays, series_result
+from twinlift.engine.series import (
+    has_vehicle,
+    initial_plant_state,
+    series_arrays,
+    series_result,
+)
 from twinlift.errors import ScenarioError
 from twinlift.events import (
     EV_HEADING_SINGULAR,
@@ -56,7 +61,7 @@ from twinlift.geometry import norm, vec
 from twinlift.guards import fault_after_record, fault_before_record
 from twinlift.layout import ERROR_NAMES, F_R_1, INT_RK4
 from twinlift.mujoco.model import StateMap, check_supported, model_xml, require_mujoco
-from twinlift.mujoco.vehicle_path import NativeCommands, needs_native_path
+from twinlift.mujoco.vehicle_path import NativeCommands
 from twinlift.result import Result
 
 __all__ = ["MujocoSystem", "simulate_mujoco", "INTEGRATORS"]
@@ -326,7 +331,8 @@ class _Loop:
         self.callback = _StageControl(system, controller, stagewise, dist) \
             if (stagewise or dist is not None) else None
         self.X = system.state()
-        self.native = NativeCommands(prep) if needs_native_path(prep.model) else None
+        # a vehicle, sensors or an estimator: the native vehicle path (mujoco/vehicle_path.py)
+        self.native = NativeCommands(prep) if has_vehicle(prep.model) else None
         self.xm = np.zeros(24)
         self.cables = np.zeros((2, 2))
         self.recorded = 0

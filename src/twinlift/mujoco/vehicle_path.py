@@ -19,14 +19,8 @@ import numpy as np
 from twinlift.engine.controllers import plant_for
 from twinlift.engine.plants import new_workspace, queue_length
 from twinlift.engine.record import record_series
-from twinlift.engine.series import has_vehicle
 from twinlift.engine.structs import Sample
 from twinlift.layout import FULL_SIZE
-
-
-def needs_native_path(model) -> bool:
-    """Whether a compiled model runs a vehicle, sensors or an estimator."""
-    return has_vehicle(model)
 
 
 class NativeCommands:
