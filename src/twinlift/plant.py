@@ -135,24 +135,32 @@ class Plant:
                                 f"({self.kind} layout)", field="state")
         return np.ascontiguousarray(a)
 
-    def _inputs(self, X: np.ndarray, command) -> tuple[np.ndarray, np.ndarray]:
-        """Applied forces (2, 3) N (world) and body moments (2, 3) N m at the state ``X``."""
-        u = np.asarray(command.u, dtype=float)
+    def _command_arrays(self, command) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(u (2, 3), f (2,), M (2, 3))`` of a command, checked; ``f`` and ``M`` are zeros
+        without the attitude layer."""
+        u = np.ascontiguousarray(command.u, dtype=float)
         if u.shape != (2, 3):
             raise ScenarioError(f"command.u: shape {u.shape}; allowed: (2, 3) (one state)",
                                 field="command.u")
         if not self._model.attitude_on:
-            return np.ascontiguousarray(u), np.zeros((2, 3))
-        f = np.asarray(command.f, dtype=float)
-        M = np.asarray(command.M, dtype=float)
+            return u, np.zeros(2), np.zeros((2, 3))
+        f = np.ascontiguousarray(command.f, dtype=float)
+        M = np.ascontiguousarray(command.M, dtype=float)
         if f.shape != (2,) or M.shape != (2, 3):
             raise ScenarioError(f"command.f, command.M: shapes {f.shape}, {M.shape}; allowed: "
                                 "(2,) and (2, 3)", field="command")
+        return u, f, M
+
+    def _inputs(self, X: np.ndarray, command) -> tuple[np.ndarray, np.ndarray]:
+        """Applied forces (2, 3) N (world) and body moments (2, 3) N m at the state ``X``."""
+        u, f, M = self._command_arrays(command)
+        if not self._model.attitude_on:
+            return u, M
         forces = np.empty((2, 3))
         for j in range(2):
             R = X[F_R_1 + 12 * j:F_R_1 + 12 * j + 9].reshape(3, 3)
             forces[j] = f[j] * R[:, 2]  # f_j R_j e3, as the engine forms it
-        return forces, np.ascontiguousarray(M)
+        return forces, M
 
     def _disturbance(self, times) -> np.ndarray:
         """(len(times), 4, 3) the §6 disturbances at ``times`` (zeros when there are none)."""
@@ -161,27 +169,15 @@ class Plant:
         return self._dist.sample(np.asarray(times, dtype=float))
 
     def _vehicle_inputs(self, X: np.ndarray, command, dt: float) -> None:
-        """One sample of the vehicle (``engine.vehicle.take_command``) into its workspace."""
-        from twinlift.engine.plants import new_workspace, queue_length
-        from twinlift.engine.vehicle import take_command
+        """One sample of the vehicle (``engine.plants.take_command``) into its workspace."""
+        from twinlift.engine.plants import new_workspace, queue_length, take_command
 
         h = self.scenario.solver.dt
         if abs(dt - h) > 1e-9 * h:
             raise ScenarioError(f"dt = {dt!r}: with [vehicle] Plant.step takes the scenario's "
                                 f"step (solver.dt = {h!r} s), on which the delay and the lag "
                                 "are built", field="dt")
-        u = np.ascontiguousarray(command.u, dtype=float)
-        if u.shape != (2, 3):
-            raise ScenarioError(f"command.u: shape {u.shape}; allowed: (2, 3) (one state)",
-                                field="command.u")
-        if self._model.attitude_on:
-            f = np.ascontiguousarray(command.f, dtype=float)
-            M = np.ascontiguousarray(command.M, dtype=float)
-            if f.shape != (2,) or M.shape != (2, 3):
-                raise ScenarioError(f"command.f, command.M: shapes {f.shape}, {M.shape}; "
-                                    "allowed: (2,) and (2, 3)", field="command")
-        else:
-            f, M = np.zeros(2), np.zeros((2, 3))
+        u, f, M = self._command_arrays(command)
         if self._vehicle is None:
             self._vehicle = new_workspace(FULL_SIZE, np.zeros((0, FULL_SIZE)),
                                           queue_length(self._model))

@@ -354,6 +354,23 @@ def _attitude_command(model, X, j, u, ws, sensed):
 
 
 @njit(**OUTLINED)
+def take_command(model, X, u, f, M, ws):
+    """The vehicle of :class:`twinlift.Plant`: the command ``u`` (2, 3) N, ``f`` (2,) N and
+    ``M`` (2, 3) N m (the attitude layer's) is issued at a control instant (the tilt limit
+    flags ``u``; thrust, moment and rotor limits as in the loop) and ignored in between; then
+    one sample of delay and lag into ``ws.forces``/``ws.moments`` at the full state ``X``."""
+    vehicle = model.vehicle
+    if model.attitude_on:  # the current attitudes: the applied force is f_j R_j e3
+        copy_rotations(X, ws.R)
+    if control_instant(vehicle, ws.act_count):
+        latest = ws.act_state[0]
+        u_1, u_2 = limit_tilts(vehicle, vec(u[0], 0), vec(u[1], 0), latest)
+        issue_command(vehicle, model.attitude_on, u_1, f[0], vec(M[0], 0), latest[0])
+        issue_command(vehicle, model.attitude_on, u_2, f[1], vec(M[1], 0), latest[1])
+    apply_vehicle(model, ws)
+
+
+@njit(**OUTLINED)
 def _update_rates(model, opts, ws):
     """Desired rates Ω_jd, Ω̇_jd of this sample (backward differences of the last three desired
     attitudes, or zero), then the history moves on by one sample."""

@@ -23,7 +23,7 @@ command (``docs/vehicle.md``):
 Limits hold exactly on what is applied: the lag's output is a convex combination of limited
 values. The allocation is linear, so the lag on (f_j, M_j) is exactly the same lag on each
 rotor's thrust ``k_f ω_i²`` (and the applied rotor speeds stay within their limits). Every
-part here works on the workspace in place and allocates nothing (the loop runs without NRT).
+part here works on the workspace in place and allocates nothing.
 """
 
 from __future__ import annotations
@@ -40,7 +40,6 @@ from twinlift.layout import (
     CMD_SATURATED,
     CMD_SIZE,
     CMD_U,
-    F_R_1,
     V_ALPHA,
     V_DELAY_STEPS,
     V_F_MAX,
@@ -280,27 +279,6 @@ def _apply_vehicle(vehicle, attitude_on, act_count, queue, act_state, R, forces,
         for c in range(CMD_F, top):  # y at the next sample: one exact step of τ ẏ = c − y
             lag[j, c] = effective[c] + (lag[j, c] - effective[c]) * alpha
     act_count[0] = k + 1
-
-
-@njit(**OUTLINED)
-def take_command(model, X, u, f, M, ws):
-    """The vehicle of :class:`twinlift.Plant`: the command ``u`` (2, 3) N, ``f`` (2,) N and
-    ``M`` (2, 3) N m (the attitude layer's) is issued at a control instant (the tilt limit
-    flags ``u``; thrust, moment and rotor limits as in the native loop) and ignored in
-    between; then one sample of delay and lag into ``ws.forces``/``ws.moments`` at the full
-    state ``X`` (48,)."""
-    vehicle = model.vehicle
-    if model.attitude_on:
-        for j in range(2):  # the current attitudes: the applied force is f_j R_j e3
-            for r in range(3):
-                for c in range(3):
-                    ws.R[j, r, c] = X[F_R_1 + 12 * j + 3 * r + c]
-    if control_instant(vehicle, ws.act_count):
-        latest = ws.act_state[0]
-        u_1, u_2 = limit_tilts(vehicle, vec(u[0], 0), vec(u[1], 0), latest)
-        issue_command(vehicle, model.attitude_on, u_1, f[0], vec(M[0], 0), latest[0])
-        issue_command(vehicle, model.attitude_on, u_2, f[1], vec(M[1], 0), latest[1])
-    apply_vehicle(model, ws)
 
 
 @njit(**PART)
