@@ -113,19 +113,23 @@ def _advance(model, opts, sig, X, k, i_ref, dist, r0, ws, sample):
         return
     slopes = ws.slopes
     dt = opts.dt
-    plant_slope(model, opts, X, X, 0, sig.xd, sig.qd, i_ref, dist[r0], ws, sample, slopes[0])
-    if opts.method == INT_EULER:
-        for n in range(n_state):
-            X_next[n] = X[n] + dt * slopes[0, n]
-    else:
-        stage = ws.stage
-        for s in range(1, 4):
+    stage = ws.stage
+    # one call site of plant_slope: it is inlined, and the full plant's holds the controller
+    for s in range(1 if opts.method == INT_EULER else 4):
+        at = X
+        step = 0
+        if s > 0:
             h = dt if s == 3 else 0.5 * dt
             step = 2 if s == 3 else 1
             for n in range(n_state):
                 stage[n] = X[n] + h * slopes[s - 1, n]
-            plant_slope(model, opts, X, stage, s, sig.xd, sig.qd, i_ref + step, dist[r0 + step],
-                        ws, sample, slopes[s])
+            at = stage
+        plant_slope(model, opts, X, at, s, sig.xd, sig.qd, i_ref + step, dist[r0 + step], ws,
+                    sample, slopes[s])
+    if opts.method == INT_EULER:
+        for n in range(n_state):
+            X_next[n] = X[n] + dt * slopes[0, n]
+    else:
         sixth = dt / 6.0
         for n in range(n_state):
             X_next[n] = X[n] + sixth * (slopes[0, n] + 2.0 * slopes[1, n] + 2.0 * slopes[2, n]

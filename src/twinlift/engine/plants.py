@@ -190,18 +190,21 @@ def reduced_vehicle_evaluate(model, opts, X, xd_row, qd_row, dist_row, ws):
     limited, delayed and lagged into ``ws.forces``); the tensions are those of the applied
     forces, the sample's ``u_j`` the latest issued commands."""
     vehicle = model.vehicle
-    if not control_instant(vehicle, ws.act_count):
-        _, _, n_1, n_2 = controller_law(model, X, xd_row, qd_row, ws.err, True)
+    held = not control_instant(vehicle, ws.act_count)
+    sensed = not held and (vehicle[V_SENSE_ON] != 0.0 or vehicle[V_EST_ON] != 0.0)
+    for i in range(STATE_SIZE):
+        ws.xm[i] = X[i]
+    u_1 = u_2 = (0.0, 0.0, 0.0)
+    n_1 = n_2 = 0.0
+    # one call site of the law (each call site is an inlined copy of the whole controller):
+    # with [sensors] it runs on the exact state (the recorded errors), then on the measurement
+    for run in range(2 if sensed else 1):
+        if run == 1:
+            measurement_for_law(vehicle, ws)
+        u_1, u_2, n_1, n_2 = controller_law(model, ws.xm, xd_row, qd_row, ws.err, run == 0)
+    if held:
         u_1, u_2 = held_thrusts(ws)
     else:
-        if vehicle[V_SENSE_ON] != 0.0 or vehicle[V_EST_ON] != 0.0:
-            controller_law(model, X, xd_row, qd_row, ws.err, True)  # the true errors, recorded
-            for i in range(STATE_SIZE):
-                ws.xm[i] = X[i]
-            measurement_for_law(vehicle, ws)
-            u_1, u_2, n_1, n_2 = controller_law(model, ws.xm, xd_row, qd_row, ws.err, False)
-        else:
-            u_1, u_2, n_1, n_2 = controller_law(model, X, xd_row, qd_row, ws.err, True)
         u_1, u_2 = limit_tilts(vehicle, u_1, u_2, ws.act_state[0])
         no_moment = (0.0, 0.0, 0.0)
         issue_command(vehicle, False, u_1, 0.0, no_moment, ws.act_state[0, 0])
@@ -416,17 +419,22 @@ def full_commands(model, opts, X, xd_row, qd_row, ws, at_sample):
         copy_rotations(X, ws.R)
     vehicle = model.vehicle
     with_vehicle = at_sample and vehicle[V_ON] != 0.0
-    if with_vehicle and not control_instant(vehicle, ws.act_count):
-        _, _, n_1, n_2 = controller_law(model, ws.xm, xd_row, qd_row, ws.err, True)
+    held = with_vehicle and not control_instant(vehicle, ws.act_count)
+    sensed = (with_vehicle and not held
+              and (vehicle[V_SENSE_ON] != 0.0 or vehicle[V_EST_ON] != 0.0))
+    u_1 = u_2 = (0.0, 0.0, 0.0)
+    n_1 = n_2 = 0.0
+    # one call site of the law (each call site is an inlined copy of the whole controller):
+    # with [sensors] it runs on the exact state (the recorded errors), then on the measurement
+    for run in range(2 if sensed else 1):
+        if run == 1:
+            measurement_for_law(vehicle, ws)
+        u_1, u_2, n_1, n_2 = controller_law(model, ws.xm, xd_row, qd_row, ws.err,
+                                            at_sample and run == 0)
+    if held:  # between control instants: the error norms only, the latest command held
         u_1, u_2 = held_thrusts(ws)
         apply_vehicle(model, ws)
         return u_1, u_2, n_1, n_2, 0, 0, 0.0
-    sensed = with_vehicle and (vehicle[V_SENSE_ON] != 0.0 or vehicle[V_EST_ON] != 0.0)
-    if sensed:  # the true errors are recorded; the law then runs on the measurement
-        controller_law(model, ws.xm, xd_row, qd_row, ws.err, True)
-        measurement_for_law(vehicle, ws)
-    u_1, u_2, n_1, n_2 = controller_law(model, ws.xm, xd_row, qd_row, ws.err,
-                                        at_sample and not sensed)
     if sensed:  # the exact state again for the guards and the recorder
         measure(model, X, ws.xm, ws.cables)
     if with_vehicle:
@@ -450,21 +458,28 @@ def full_commands(model, opts, X, xd_row, qd_row, ws, at_sample):
             problem, index, value = EV_HEADING_SINGULAR, j, heading
             break
         desired_attitude(u, b1d, ws.R_d[j - 1])
-        if not at_sample:
-            _attitude_command(model, X, j, u, ws, False)
     f_1 = f_2 = 0.0
     M_1 = M_2 = (0.0, 0.0, 0.0)
-    if model.attitude_on and at_sample and problem == 0:
-        if with_vehicle:  # the desired rates difference the controller's own period
-            period = opts.dt * vehicle[V_RATE_STEPS]
-            _update_rates(model, Options(opts.method, period, opts.n_steps,
-                                         opts.min_cable_force, opts.divergence_limit,
-                                         opts.min_separation), ws)
-        else:
-            _update_rates(model, opts, ws)
-        noisy = sensed and vehicle[V_SENSE_ON] != 0.0
-        f_1, M_1 = _attitude_command(model, X, 1, u_1, ws, noisy)
-        f_2, M_2 = _attitude_command(model, X, 2, u_2, ws, noisy)
+    if model.attitude_on:
+        # the quadrotors with a desired attitude: both, or at an RK4 stage those before a
+        # singular one (a sample with a problem stops the run)
+        n_commanded = 2 if problem == 0 else (0 if at_sample else index - 1)
+        noisy = False
+        if at_sample and problem == 0:
+            if with_vehicle:  # the desired rates difference the controller's own period
+                period = opts.dt * vehicle[V_RATE_STEPS]
+                _update_rates(model, Options(opts.method, period, opts.n_steps,
+                                             opts.min_cable_force, opts.divergence_limit,
+                                             opts.min_separation), ws)
+            else:
+                _update_rates(model, opts, ws)
+            noisy = sensed and vehicle[V_SENSE_ON] != 0.0
+        for j in range(1, n_commanded + 1):  # one call site, as for the law
+            f, M = _attitude_command(model, X, j, u_1 if j == 1 else u_2, ws, noisy)
+            if j == 1:
+                f_1, M_1 = f, M
+            else:
+                f_2, M_2 = f, M
     if with_vehicle and problem == 0:
         issue_command(vehicle, model.attitude_on, u_1, f_1, M_1, ws.act_state[0, 0])
         issue_command(vehicle, model.attitude_on, u_2, f_2, M_2, ws.act_state[0, 1])
