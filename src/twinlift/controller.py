@@ -59,7 +59,7 @@ def _model(pf, pi, ctrl):
     return Model(pi[0], pi[1] != 0, pi[2] != 0, pf[_PF_PLANT:_PF_PLANT + 6],
                  pf[_PF_CTRL:_PF_CTRL + 6], pf[_PF_GAINS:_PF_GAINS + 8], pi[3], pf[_PF_K],
                  pf[_PF_C], pf[_PF_ATT:_PF_ATT + 8], pf[_PF_JQ:_PF_JQ + 9].reshape((3, 3)),
-                 ctrl, np.zeros(VEH_SIZE))
+                 ctrl, np.zeros(VEH_SIZE), pi[5])
 
 
 @njit(cache=True, nogil=True)
@@ -204,11 +204,12 @@ def _kernel_for(kind: str):
     if kind == "geometric":
         return _control_rows
     from twinlift.engine import plants
-    from twinlift.engine.controllers import law_of
+    from twinlift.engine.controllers import bound_law
     from twinlift.engine.specialise import bound_copy
 
-    commands = bound_copy(plants.full_commands.py_func, kind, controller_law=law_of(kind))
-    return bound_copy(_control_rows.py_func, kind, full_commands=commands)
+    suffix, law = bound_law(kind)
+    commands = bound_copy(plants.full_commands.py_func, suffix, plants.PART, controller_law=law)
+    return bound_copy(_control_rows.py_func, suffix, full_commands=commands)
 
 
 def _model_packs(model, options, min_cable_force: float) -> tuple[np.ndarray, np.ndarray]:
@@ -221,7 +222,7 @@ def _model_packs(model, options, min_cable_force: float) -> tuple[np.ndarray, np
     pf[_PF_JQ:_PF_JQ + 9] = np.asarray(model.J_Q, dtype=float).ravel()
     pf[_PF_K], pf[_PF_C], pf[_PF_MIN_CABLE] = model.cable_k, model.cable_c, min_cable_force
     pi = np.array([model.plant, int(model.attitude_on), int(model.tension_only),
-                   model.ff_mode, options.method], dtype=np.int64)
+                   model.ff_mode, options.method, model.law], dtype=np.int64)
     return pf, pi
 
 

@@ -82,6 +82,9 @@ INTEGRATORS: dict[str, int] = {"euler": INT_EULER, "rk4-zoh": INT_RK4_ZOH, "rk4"
 #: the control laws a scenario can select (``[controller] kind``); each has its compiled kernel
 #: and its data in ``twinlift.engine.controllers``
 CONTROLLER_KINDS: tuple[str, ...] = ("geometric", "decoupled", "lqr", "cooperative")
+#: ``Model.law``: the code of each kind (its index in CONTROLLER_KINDS)
+LAW_GEOMETRIC, LAW_DECOUPLED, LAW_LQR, LAW_COOPERATIVE = range(4)
+LAW_CODES: dict[str, int] = {kind: code for code, kind in enumerate(CONTROLLER_KINDS)}
 #: internal: the loop loads the next state from given samples (the adaptive path's replay)
 INT_REPLAY = 3
 

@@ -21,6 +21,7 @@ from twinlift.layout import (
     F_R_1,
     FULL_SIZE,
     INT_EULER,
+    LAW_CODES,
     MODEL_ELASTIC,
     MODELS,
     P_L_C,
@@ -131,7 +132,7 @@ def compile_scenario(sc: Scenario, *, warn: bool = True) -> Compiled:
                   bool(sc.cable.tension_only and plant == MODEL_ELASTIC), params, p_ctrl, gains,
                   sc.controller.feedforward_code, float(cable_k), float(cable_c),
                   sc.attitude.to_array(), np.array(sc.params.J_Q, dtype=float),
-                  controller_data(sc), vehicle_array(sc))
+                  controller_data(sc), vehicle_array(sc), LAW_CODES[sc.controller.kind])
     options = Options(solver.integrator_code, float(solver.dt), int(n_steps),
                       float(sc.controller.min_cable_force), float(solver.divergence_limit),
                       float(solver.min_separation))

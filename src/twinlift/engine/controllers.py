@@ -26,9 +26,18 @@ from twinlift.control.decoupled import decoupled_control
 from twinlift.control.geometric import geometric_control
 from twinlift.control.lqr import lqr_control, lqr_data
 from twinlift.engine import plants
+from numba import njit
+
 from twinlift.engine.specialise import bound_copy
-from twinlift.engine.structs import Plant
-from twinlift.layout import CONTROLLER_KINDS, MODEL_REDUCED, V_ON
+from twinlift.engine.structs import PART, Plant
+from twinlift.layout import (
+    CONTROLLER_KINDS,
+    LAW_CODES,
+    LAW_DECOUPLED,
+    LAW_LQR,
+    MODEL_REDUCED,
+    V_ON,
+)
 from twinlift.models.reduced import reduced_rhs
 
 #: kind -> (compiled law, data builder ``scenario -> 1-D array`` or None for no data)
@@ -39,6 +48,31 @@ CONTROLLERS: dict[str, tuple[Callable, Callable | None]] = {
     "cooperative": (cooperative_control, None),
 }
 assert set(CONTROLLERS) == set(CONTROLLER_KINDS), "layout.CONTROLLER_KINDS and CONTROLLERS"
+
+
+@njit(**PART)
+def baseline_control(model, x, xd, qd, err, with_errors):
+    """The baseline law of ``model.law`` (decoupled, LQR or cooperative): the three share one
+    compiled copy of each loop (a copy per law would compile the whole loop again, ~10-30 s
+    each); the paper's law keeps its own copies, without this branch."""
+    if model.law == LAW_DECOUPLED:
+        return decoupled_control(model, x, xd, qd, err, with_errors)
+    if model.law == LAW_LQR:
+        return lqr_control(model, x, xd, qd, err, with_errors)
+    return cooperative_control(model, x, xd, qd, err, with_errors)
+
+
+#: the laws :func:`baseline_control` runs (a law registered later in CONTROLLERS gets copies of
+#: its own)
+BASELINES = frozenset(("decoupled", "lqr", "cooperative"))
+
+
+def bound_law(kind: str) -> tuple[str, Callable]:
+    """``(suffix, law)``: the name of the compiled copies that run ``kind`` and the function
+    they bind as ``controller_law``."""
+    if kind in BASELINES:
+        return "baseline", baseline_control
+    return kind, CONTROLLERS[kind][0]
 
 
 def controller_data(scenario) -> np.ndarray:
@@ -65,19 +99,20 @@ def plant_for(model, kind: str = "geometric", *, full: bool = False) -> Plant:
         if reduced:
             return plants.REDUCED_VEHICLE if vehicle else plants.REDUCED
         return plants.FULL
-    law, _ = CONTROLLERS[kind]
+    if kind in BASELINES and model.law != LAW_CODES[kind]:
+        raise ValueError(f"controller {kind!r}: the model's law code is {model.law}, "
+                         f"not {LAW_CODES[kind]}")
+    suffix, law = bound_law(kind)
     if reduced:
-        part = plants.PART
         base = plants.REDUCED_VEHICLE if vehicle else plants.REDUCED
-        return Plant(f"{base.name}_{kind}",
-                     bound_copy(base.evaluate.py_func, kind, part, controller_law=law),
-                     bound_copy(base.slope.py_func, kind, part, controller_law=law),
+        return Plant(f"{base.name}_{suffix}",
+                     bound_copy(base.evaluate.py_func, suffix, PART, controller_law=law),
+                     bound_copy(base.slope.py_func, suffix, PART, controller_law=law),
                      plants.reduced_retract, plants.reduced_separation)
-    commands = bound_copy(plants.full_commands.py_func, kind, plants.PART, controller_law=law)
-    part = plants.PART
-    return Plant(f"full_{kind}",
-                 bound_copy(plants.full_evaluate.py_func, kind, part, full_commands=commands),
-                 bound_copy(plants.full_slope.py_func, kind, part, full_commands=commands),
+    commands = bound_copy(plants.full_commands.py_func, suffix, PART, controller_law=law)
+    return Plant(f"full_{suffix}",
+                 bound_copy(plants.full_evaluate.py_func, suffix, PART, full_commands=commands),
+                 bound_copy(plants.full_slope.py_func, suffix, PART, full_commands=commands),
                  plants.full_retract, plants.full_separation)
 
 

@@ -250,7 +250,7 @@ def _row(model0, opts, sig0, i, X0, p_plant, p_ctrl, gains, cable, vehicle, samp
          tr_tension, tr_thrust, metrics, imetrics):
     m = model0
     model = Model(m.plant, m.attitude_on, m.tension_only, p_plant[i], p_ctrl[i], gains[i],
-                  m.ff_mode, cable[i, 0], cable[i, 1], m.att, m.J_Q, m.ctrl, vehicle[i])
+                  m.ff_mode, cable[i, 0], cable[i, 1], m.att, m.J_Q, m.ctrl, vehicle[i], m.law)
     g = sig0
     sig = Signals(g.xd, g.qd, g.dist, g.stride, g.random, g.hold, bound[i], g.channel_seed,
                   sample_seed[i])

@@ -26,10 +26,11 @@ OUTLINED = {"cache": True, "nogil": True}
 #: on/off, tension-only cables (elastic plant only), plant and controller parameters (6,), gains
 #: (8,), feed-forward mode, cable stiffness k (N/m) and damping c (N s/m), attitude settings
 #: (ATT_SIZE,), the quadrotor inertia J_Q (3, 3) kg m^2, and the control law's own data ``ctrl``
-#: (1-D, its layout is the law's; empty for the geometric controller), and the vehicle options
-#: ``vehicle`` (VEH_SIZE,) (``V_ON`` = 0: the ideal vehicle).
+#: (1-D, its layout is the law's; empty for the geometric controller), the vehicle options
+#: ``vehicle`` (VEH_SIZE,) (``V_ON`` = 0: the ideal vehicle), and the control law's code
+#: ``law`` (``LAW_*``; the baseline laws share one compiled loop and branch on it).
 Model = namedtuple("Model", "plant attitude_on tension_only p_plant p_ctrl gains ff_mode "
-                            "cable_k cable_c att J_Q ctrl vehicle")
+                            "cable_k cable_c att J_Q ctrl vehicle law", defaults=(0,))
 #: Options of the loop: integrator code (``INT_*``), step dt (s), number of steps, and the
 #: thresholds of the guards (N, error-norm limit, m).
 Options = namedtuple("Options", "method dt n_steps min_cable_force divergence_limit "
