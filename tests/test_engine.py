@@ -100,6 +100,34 @@ def test_each_plant_and_recorder_gets_its_own_compiled_copy():
     assert loop.loop_for(REDUCED, record_series) is loop.loop_for(REDUCED, record_series)
 
 
+@pytest.mark.parametrize("plant", ["paper", "paper-full"])
+def test_every_built_in_law_runs_its_own_function_through_one_shared_plant(plant):
+    """The built-in laws share the plant's compiled loops (``Model.law`` picks the law inside
+    them): the three baselines get one plant, the paper's law its own, and the first command
+    of each run is exactly its law's output at the initial state."""
+    from twinlift.engine.controllers import law_of, plant_for
+
+    chosen = {}
+    for kind in ("geometric", "decoupled", "lqr", "cooperative"):
+        sc = tl.Scenario.preset(plant).replace({"controller.kind": kind,
+                                                "solver.duration": 0.01})
+        compiled = compile_scenario(sc, warn=False)
+        chosen[kind] = plant_for(compiled.model, kind)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            res = tl.simulate(sc, progress=False)
+        x = np.ascontiguousarray(res.state[0])  # the reduced state the law sees (24,)
+        u_1, u_2, _, _ = law_of(kind)(compiled.model, x, compiled.xd[0], compiled.qd[0],
+                                      np.zeros(8), False)
+        np.testing.assert_array_equal(res.inputs[0], np.array([u_1, u_2]))
+    assert chosen["decoupled"] == chosen["lqr"] == chosen["cooperative"]
+    assert chosen["decoupled"].evaluate is chosen["cooperative"].evaluate  # one compiled copy
+    assert chosen["geometric"].evaluate is not chosen["lqr"].evaluate
+    wrong = compile_scenario(tl.Scenario.preset(plant), warn=False).model  # the paper's law
+    with pytest.raises(ValueError, match="law code"):
+        plant_for(wrong, "lqr")
+
+
 def test_the_reduced_run_compiles_no_elastic_or_attitude_code():
     """The paper's run binds the reduced plant only: its loop's globals name no full part."""
     reduced = loop.loop_for(REDUCED, record_series).py_func.__globals__
