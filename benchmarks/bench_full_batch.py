@@ -42,7 +42,8 @@ def main() -> None:
     single = best(lambda: tl.simulate(sc, progress=False), args.repeat)
     rates = {"simulate (1 run)": steps / single}
     for threads in (1, 2):
-        t = best(lambda: tl.simulate_batch(batch, threads=threads, progress=False), args.repeat)
+        t = best(lambda n=threads: tl.simulate_batch(batch, threads=n, progress=False),
+                 args.repeat)
         rates[f"simulate_batch ({args.samples} runs, {threads} thread(s))"] = \
             args.samples * steps / t
     base = rates["simulate (1 run)"]

@@ -1,4 +1,5 @@
-"""The full closed loop (the full plant of ``twinlift.engine.plants``): elastic cables, slack, the attitude layer.
+"""The full closed loop (the full plant of ``twinlift.engine.plants``): elastic cables, slack,
+the attitude layer.
 
 The kernel-level invariants of the elastic plant (energy along RK4 runs, momenta, the unilateral
 spring) are in ``test_vectors_elastic_attitude.py``; here:
@@ -8,7 +9,8 @@ spring) are in ``test_vectors_elastic_attitude.py``; here:
 * the elastic model against an independent formulation, the implicit minimal-coordinate form
   of ``docs/equations.md`` §2.1, solved with NumPy at random states;
 * the power balance ``dE/dt = −c Σ l̇_j² + Σ (applied force)·v_Qj + Σ M_j·Ω_j (+ disturbance
-  power)`` as an exact identity of ``engine.plants.plant_rhs`` at random states (no integration), for
+  power)`` as an exact identity of ``engine.plants.plant_rhs`` at random states (no integration),
+  for
   both plants and with the attitude layer;
 * tension-only cables: a drop test with slack events and no pushing cable; bit-identical results
   with the bilateral model when the cables stay taut;

@@ -1,4 +1,5 @@
-"""Reference trajectories: analytic derivatives against finite differences and unit-curve identities."""
+"""Reference trajectories: analytic derivatives against finite differences and
+unit-curve identities."""
 
 from __future__ import annotations
 

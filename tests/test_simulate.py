@@ -135,5 +135,6 @@ def test_disturbance_moves_the_closed_loop_and_is_tangent():
     clean = tl.simulate(_short())
     assert np.abs(disturbed.state - clean.state).max() > 1e-4
     for iq, iw in ((6, 9), (12, 15), (18, 21)):
-        tangency = np.einsum("ij,ij->i", disturbed.state[:, iq:iq + 3], disturbed.state[:, iw:iw + 3])
+        tangency = np.einsum("ij,ij->i", disturbed.state[:, iq:iq + 3],
+                             disturbed.state[:, iw:iw + 3])
         assert np.abs(tangency).max() < 1e-13

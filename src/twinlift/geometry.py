@@ -72,7 +72,8 @@ def norm(a):
 
 @njit(cache=True)
 def tangent(q, v):
-    """``Π_q v = v − (q·v) q = −hat(q)² v``: the part of ``v`` tangent to the sphere at unit ``q``."""
+    """``Π_q v = v − (q·v) q = −hat(q)² v``: the part of ``v`` tangent to the sphere at unit
+    ``q``."""
     return axpy(-dot(q, v), q, v)
 
 
@@ -110,7 +111,8 @@ def retract_sphere_pair(x, iq, iw):
 
 
 def hat(v):
-    """Skew matrix of a 3-vector, ``hat(v) @ b == np.cross(v, b)``. ``v``: (..., 3) -> (..., 3, 3)."""
+    """Skew matrix of a 3-vector, ``hat(v) @ b == np.cross(v, b)``. ``v``: (..., 3) ->
+    (..., 3, 3)."""
     v = np.asarray(v, dtype=float)
     out = np.zeros(v.shape[:-1] + (3, 3))
     out[..., 0, 1] = -v[..., 2]
@@ -181,7 +183,8 @@ def _so3_exp_into(w0, w1, w2, out):
 
 
 def so3_exp(w):
-    """Exponential map ``so(3) → SO(3)``: ``exp(hat(w))`` for a rotation vector ``w`` (rad), (3,) -> (3,3)."""
+    """Exponential map ``so(3) → SO(3)``: ``exp(hat(w))`` for a rotation vector ``w`` (rad),
+    (3,) -> (3,3)."""
     w = np.asarray(w, dtype=float)
     out = np.empty((3, 3))
     _so3_exp_into(w[0], w[1], w[2], out)
@@ -189,14 +192,16 @@ def so3_exp(w):
 
 
 def s2_exp(q, w, h=1.0):
-    """Move unit ``q`` along the sphere with angular velocity ``w`` for time ``h``: ``exp(h hat(w)) q``."""
+    """Move unit ``q`` along the sphere with angular velocity ``w`` for time ``h``:
+    ``exp(h hat(w)) q``."""
     q = np.asarray(q, dtype=float)
     w = np.asarray(w, dtype=float) * h
     return np.array(rotate_about((w[0], w[1], w[2]), (q[0], q[1], q[2])))
 
 
 def so3_log(r):
-    """Rotation vector of ``r ∈ SO(3)`` (angle in [0, π]); inverse of :func:`so3_exp` away from π."""
+    """Rotation vector of ``r ∈ SO(3)`` (angle in [0, π]); inverse of :func:`so3_exp` away
+    from π."""
     r = np.asarray(r, dtype=float)
     cos_theta = np.clip(0.5 * (np.trace(r) - 1.0), -1.0, 1.0)
     theta = np.arccos(cos_theta)

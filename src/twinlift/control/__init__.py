@@ -1,1 +1,2 @@
-"""Controllers: the paper's geometric controller (``geometric``); the attitude layer (``attitude``)."""
+"""Controllers: the paper's geometric controller (``geometric``); the attitude layer
+(``attitude``)."""

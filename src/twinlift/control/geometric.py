@@ -49,7 +49,8 @@ from twinlift.layout import (
     X_R,
 )
 
-D0Terms = namedtuple("D0Terms", "omega_tilde_r omega_tilde_r_dot omega_tilde_r_ddot omega_tilde_r_dddot")
+D0Terms = namedtuple("D0Terms", "omega_tilde_r omega_tilde_r_dot omega_tilde_r_ddot "
+                                 "omega_tilde_r_dddot")
 L0Terms = namedtuple(
     "L0Terms",
     "e_x e_v S e_qr e_wr D mu_tilde_1 mu_tilde_2 mu_1 mu_2 v_r_dot omega_r_dot q_r_dot q_r_ddot",
@@ -75,7 +76,8 @@ _E3 = (0.0, 0.0, 1.0)
 
 @njit(cache=True)
 def desired_rod_rates(qd0, qd1, qd2, qd3, qd4):
-    """D0: ``ω̃ = q̃×q̃'``, ``ω̃' = q̃×q̃''``, ``ω̃'' = q̃'×q̃'' + q̃×q̃'''``, ``ω̃''' = 2q̃'×q̃''' + q̃×q̃''''`` (rad/s^k)."""
+    """D0: ``ω̃ = q̃×q̃'``, ``ω̃' = q̃×q̃''``, ``ω̃'' = q̃'×q̃'' + q̃×q̃'''``,
+    ``ω̃''' = 2q̃'×q̃''' + q̃×q̃''''`` (rad/s^k)."""
     w = cross(qd0, qd1)
     w1 = cross(qd0, qd2)
     w2 = add(cross(qd1, qd2), cross(qd0, qd3))
@@ -86,7 +88,8 @@ def desired_rod_rates(qd0, qd1, qd2, qd3, qd4):
 @njit(cache=True)
 def _cable_step(s_j, q_j, w_j, mt, mtd, mtdd, mu, v_r_dot, q_r_ddot, k_q, k_w, m_Q, L_r, L_c, g,
                 ff_mode):
-    """Step C for cable j (``s_j = ∓1``): desired direction, its exact rates, errors, thrust u_j (N)."""
+    """Step C for cable j (``s_j = ∓1``): desired direction, its exact rates, errors, thrust
+    u_j (N)."""
     n = norm(mt)
     # |μ̃_j| = 0: q̃_j is undefined; NaN (not ZeroDivisionError) lets the loop report the event
     inv_n = 1.0 / n if n > 0.0 else np.nan
@@ -111,7 +114,8 @@ def _cable_step(s_j, q_j, w_j, mt, mtd, mtdd, mu, v_r_dot, q_r_ddot, k_q, k_w, m
     u_parallel = axpy(m_Q * (dot(q_j, a) + L_c * dot(w_j, w_j)), q_j, mu)  # (uparallel)
     inner = add(a, sub(scale(L_c, cross(q_j, wd_ff)), scale(L_c * dot(q_j, w_ff), w_j)))
     feedback = add(scale(k_q, e_q), scale(k_w, e_w_ff))
-    u_perp = sub(scale(m_Q, tangent(q_j, inner)), scale(m_Q * L_c, cross(q_j, feedback)))  # (ujperp)
+    u_perp = sub(scale(m_Q, tangent(q_j, inner)),  # (ujperp)
+                 scale(m_Q * L_c, cross(q_j, feedback)))
     u = add(u_parallel, u_perp)
     T_pred = n * dot(q_tilde, q_j)
     return CableTerms(n, q_tilde, omega_tilde, omega_tilde_dot, e_q, e_w, a, u_parallel, u_perp, u,

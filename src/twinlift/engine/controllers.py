@@ -20,14 +20,13 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
+from numba import njit
 
 from twinlift.control.cooperative import cooperative_control
 from twinlift.control.decoupled import decoupled_control
 from twinlift.control.geometric import geometric_control
 from twinlift.control.lqr import lqr_control, lqr_data
 from twinlift.engine import plants
-from numba import njit
-
 from twinlift.engine.specialise import bound_copy
 from twinlift.engine.structs import PART, Plant
 from twinlift.layout import (

@@ -158,7 +158,8 @@ def reduced_rhs_given_tensions(x, u_1, u_2, T_1, T_2, params, dist, out):
 
 @njit(cache=True)
 def reduced_rhs_disturbed(x, u_1, u_2, params, dist, out):
-    """Time derivative (24,) into ``out`` with the disturbances ``dist`` (4, 3); returns tensions."""
+    """Time derivative (24,) into ``out`` with the disturbances ``dist`` (4, 3); returns
+    tensions."""
     force_r, torque_r, _, _ = disturbance_terms(x, dist)
     T_1, T_2 = solve_tensions_disturbed(x, u_1, u_2, params, force_r, torque_r)
     reduced_rhs_given_tensions(x, u_1, u_2, T_1, T_2, params, dist, out)
@@ -175,13 +176,15 @@ def reduced_rhs(x, u_1, u_2, params, out):
 
 
 def quadrotor_positions(states: np.ndarray, params: np.ndarray) -> np.ndarray:
-    """``x_Qj = p_j − L_c q_j`` with ``p_j = x_r + s_j L_r q_r``: (n, 24) states -> (n, 2, 3) (m)."""
+    """``x_Qj = p_j − L_c q_j`` with ``p_j = x_r + s_j L_r q_r``: (n, 24) states -> (n, 2, 3)
+    (m)."""
     L_r, L_c = params[P_L_R], params[P_L_C]
     x_r = states[:, X_R:X_R + 3]
     q_r = states[:, Q_R:Q_R + 3]
     p_1 = x_r - L_r * q_r
     p_2 = x_r + L_r * q_r
-    return np.stack([p_1 - L_c * states[:, Q_1:Q_1 + 3], p_2 - L_c * states[:, Q_2:Q_2 + 3]], axis=1)
+    return np.stack([p_1 - L_c * states[:, Q_1:Q_1 + 3], p_2 - L_c * states[:, Q_2:Q_2 + 3]],
+                    axis=1)
 
 
 def reduced_outputs_dict(x, u_1, u_2, params) -> dict[str, object]:
