@@ -54,10 +54,12 @@ def baseline_control(model, x, xd, qd, err, with_errors):
     """The baseline law of ``model.law`` (decoupled, LQR or cooperative): the three share one
     compiled copy of each loop (a copy per law would compile the whole loop again, ~10-30 s
     each); the paper's law keeps its own copies, without this branch."""
+    # bool(): the call sites pass literal True/False or a bool, and Numba would compile the
+    # laws that are calls once for each of the three types
     if model.law == LAW_DECOUPLED:
-        return decoupled_control(model, x, xd, qd, err, with_errors)
+        return decoupled_control(model, x, xd, qd, err, bool(with_errors))
     if model.law == LAW_LQR:
-        return lqr_control(model, x, xd, qd, err, with_errors)
+        return lqr_control(model, x, xd, qd, err, bool(with_errors))
     return cooperative_control(model, x, xd, qd, err, with_errors)
 
 
