@@ -339,3 +339,28 @@ def test_a_plant_with_a_vehicle_names_what_it_cannot_take():
     assert plant.applied["forces"].shape == (2, 3)
     plant.reset()
     assert plant.applied is None
+
+
+def test_read_only_inputs_compile_no_second_signature():
+    """Numba's array type includes the read-only flag: a read-only state (a Result's series)
+    or a Command's (read-only) fields would compile the controller's and the plant's kernels a
+    second time. Controller and Plant take them as the writeable arrays they already saw."""
+    from twinlift.controller import _control_rows
+    from twinlift.engine.plants import plant_rhs
+
+    sc = tl.Scenario.preset("paper-full").replace({"solver.duration": 0.01,
+                                                   "solver.integrator": "rk4-zoh"})
+    ctrl, plant = _quiet(sc)
+    state = plant.initial_state()
+    command = ctrl.evaluate(0.0, state)
+    plant.rhs(0.0, state, command)
+    plant.step(state, command, sc.solver.dt)
+    seen = (len(_control_rows.signatures), len(plant_rhs.signatures))
+    frozen = state.to_array().copy()
+    frozen.flags.writeable = False
+    command = ctrl.evaluate(0.0, frozen)
+    assert not command.u.flags.writeable and not command.M.flags.writeable
+    np.testing.assert_array_equal(plant.rhs(0.0, frozen, command),
+                                  plant.rhs(0.0, state, command))
+    plant.step(frozen, command, sc.solver.dt)
+    assert (len(_control_rows.signatures), len(plant_rhs.signatures)) == seen

@@ -33,7 +33,7 @@ from twinlift.errors import ScenarioError
 from twinlift.events import EV_CABLE_FORCE_SINGULAR, event_from_code
 from twinlift.geometry import column, cross, dot, norm, scale, unit, vec
 from twinlift.layout import A_B1D, CMD_SIZE, ERROR_NAMES, VEH_SIZE
-from twinlift.state import State
+from twinlift.state import State, writable
 
 __all__ = ["Controller", "Command"]
 
@@ -401,7 +401,7 @@ class Controller:
             raise ScenarioError(f"state: shape {np.shape(state)}; the controller reads "
                                 f"{self._layout()}: ({self.size},) or (N, {self.size})",
                                 field="state")
-        return (a if a.flags.c_contiguous else np.ascontiguousarray(a)), single
+        return writable(a), single
 
     def _layout(self) -> str:
         return "the 24-slot reduced layout" if self.size == 24 else \
@@ -410,7 +410,7 @@ class Controller:
     def _reference(self, t: float, given=None) -> np.ndarray:
         """(2, 5, 3): x_d and q̃_r with derivatives 0..4 at ``t`` (the grid row when on it)."""
         if given is not None:
-            ref = np.ascontiguousarray(given, dtype=np.float64)
+            ref = writable(given)
             if ref.shape != (2, 5, 3):
                 raise ScenarioError(f"reference: shape {np.shape(given)}; allowed: (2, 5, 3) "
                                     "rows [x_d, q_r_d] with derivatives 0..4", field="reference")

@@ -13,7 +13,7 @@ import numpy as np
 from twinlift.engine.structs import Options, Sample, Signals
 from twinlift.errors import ScenarioError
 from twinlift.layout import F_R_1, FULL_SIZE, INTEGRATORS
-from twinlift.state import State
+from twinlift.state import State, writable
 
 __all__ = ["Plant"]
 
@@ -133,19 +133,19 @@ class Plant:
         if a.shape != (self.size,):
             raise ScenarioError(f"state: shape {a.shape}; this plant's state is ({self.size},) "
                                 f"({self.kind} layout)", field="state")
-        return np.ascontiguousarray(a)
+        return writable(a)
 
     def _command_arrays(self, command) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(u (2, 3), f (2,), M (2, 3))`` of a command, checked; ``f`` and ``M`` are zeros
         without the attitude layer."""
-        u = np.ascontiguousarray(command.u, dtype=float)
+        u = writable(command.u)
         if u.shape != (2, 3):
             raise ScenarioError(f"command.u: shape {u.shape}; allowed: (2, 3) (one state)",
                                 field="command.u")
         if not self._model.attitude_on:
             return u, np.zeros(2), np.zeros((2, 3))
-        f = np.ascontiguousarray(command.f, dtype=float)
-        M = np.ascontiguousarray(command.M, dtype=float)
+        f = writable(command.f)
+        M = writable(command.M)
         if f.shape != (2,) or M.shape != (2, 3):
             raise ScenarioError(f"command.f, command.M: shapes {f.shape}, {M.shape}; allowed: "
                                 "(2,) and (2, 3)", field="command")

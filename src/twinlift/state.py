@@ -46,6 +46,14 @@ PLANTS: tuple[str, ...] = ("reduced", "elastic")
 _VECTORS: dict[str, dict[str, int]] = {"reduced": STATE_FIELDS, "elastic": ELASTIC_STATE_FIELDS}
 
 
+def writable(a) -> np.ndarray:
+    """``a`` as a C-contiguous, writeable float64 array (a copy only when it is not one).
+
+    Numba's array type includes the read-only flag, so a read-only input (a ``Result``
+    series, a ``Command`` field) would compile every kernel it reaches a second time."""
+    return np.require(a, dtype=np.float64, requirements=("C", "W"))
+
+
 def _checked_kind(kind: str, plant: str | None) -> tuple[str, str]:
     """``(kind, plant part)`` after checking both names; raises ScenarioError naming the field."""
     if kind not in KINDS:
