@@ -12,7 +12,10 @@ from the scenario once.
 The plants (:mod:`twinlift.engine.plants`) call the law by the global name ``controller_law``;
 :func:`plant_for` returns the plant with another law bound in compiled copies
 (:mod:`twinlift.engine.specialise`), so every runner — ``simulate``, batches, sweeps — runs every
-law through the same loop.
+law through the same loop. The three baselines share one set of copies
+(:func:`baseline_control` branches on ``Model.law``); a law added to :data:`CONTROLLERS` gets
+its own. The law is bound in each plant function that calls it, so a call of the law belongs
+in those functions, not in a helper they share (a helper would keep the default law).
 """
 
 from __future__ import annotations
