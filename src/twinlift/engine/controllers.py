@@ -69,6 +69,9 @@ def baseline_control(model, x, xd, qd, err, with_errors):
 #: the laws :func:`baseline_control` runs (a law registered later in CONTROLLERS gets copies of
 #: its own)
 BASELINES = frozenset(("decoupled", "lqr", "cooperative"))
+# a kind added to CONTROLLER_KINDS needs a branch of baseline_control (its last branch is the
+# cooperative law) or copies of its own
+assert BASELINES | {"geometric"} == set(CONTROLLER_KINDS), "BASELINES and CONTROLLER_KINDS"
 
 
 def bound_law(kind: str) -> tuple[str, Callable]:
