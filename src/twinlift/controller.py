@@ -26,6 +26,7 @@ import numpy as np
 from numba import njit
 
 from twinlift.control.attitude import desired_attitude
+from twinlift.engine.borrow import borrowed
 from twinlift.engine.estimator import EST_SIZE
 from twinlift.engine.plants import full_commands
 from twinlift.engine.structs import Model, Options, Workspace
@@ -69,6 +70,8 @@ def _control_rows(pf, pi, ctrl, X, ref, mem, n_history, dt, at_sample, out):
     (2, 5, 3)); each row's memory is ``mem[r]`` (_M_SIZE,) and ``n_history[r]``; results into
     ``out`` (N, _O_SIZE). ``at_sample``: advance the desired-attitude history (a control
     instant) with difference step ``dt`` (s)."""
+    pf, pi, ctrl, X, ref = borrowed((pf, pi, ctrl, X, ref))
+    mem, n_history, out = borrowed((mem, n_history, out))
     model = _model(pf, pi, ctrl)
     opts = Options(pi[4], dt, 0, pf[_PF_MIN_CABLE], 0.0, 0.0)
     n_state = X.shape[1]

@@ -27,6 +27,7 @@ import numpy as np
 from numba import njit, prange
 
 from twinlift.disturbances import hold_interval, random_ball_value
+from twinlift.engine.borrow import borrowed
 from twinlift.engine.plants import PART, new_workspace, queue_length
 from twinlift.engine.record import (
     C_FATAL_CODE,
@@ -195,6 +196,9 @@ def _run_loop(model, opts, sig, X, k_start, k_stop, ws, out, carry, events):
     keeps just the fatal event). Returns ``(k_next, status)``: samples ``[:k_next]`` are
     recorded and finite; status is ``STATUS_STOPPED`` after a fatal event.
     """
+    # the caller owns every argument for the whole call: no reference counting inside
+    # (engine/borrow.py; 1.6x on the paper's Euler run)
+    model, sig, X, ws, out, carry, events = borrowed((model, sig, X, ws, out, carry, events))
     n_events = np.int64(carry[C_N_EVENTS])
     status = STATUS_COMPLETED
     k_next = k_start
@@ -295,12 +299,12 @@ def _rows_serial(model0, opts, sig0, X0, p_plant, p_ctrl, gains, cable, vehicle,
 # =============================================================================================
 
 
-#: Numba options of the loop copies. Not ``_nrt=False``, although the increfs/decrefs of the
-#: arrays inside the named tuples cost ~2x on the paper's kernel: Numba compiles the non-inlined
-#: callees of a loop without NRT too and caches them under the same key as their NRT versions,
-#: and NRT code that later links such a copy from the cache (``tl.Controller``, any NRT caller)
-#: corrupts the heap ("malloc(): unaligned tcache chunk detected"; reproduced by running
-#: ``simulate`` and then ``Controller.step`` in two fresh processes; ``tests/test_engine.py``).
+#: Numba options of the loop copies. Not ``_nrt=False`` (the loop borrows its arguments
+#: instead, :mod:`twinlift.engine.borrow`): Numba compiles the non-inlined callees of such a
+#: loop without NRT too and caches them under the same key as their NRT versions, and NRT code
+#: that later links such a copy from the cache (``tl.Controller``, any NRT caller) corrupts the
+#: heap ("malloc(): unaligned tcache chunk detected"; reproduced by running ``simulate`` and
+#: then ``Controller.step`` in two fresh processes; ``tests/test_engine.py``).
 LOOP = {"cache": True, "nogil": True}
 
 

@@ -21,6 +21,7 @@ from numba import njit, prange
 
 from twinlift.control.geometric import control_terms, error_norms_into
 from twinlift.disturbances import counter_key, counter_uniform
+from twinlift.engine.borrow import borrowed
 from twinlift.engine.lanes import lane_version
 from twinlift.events import EV_CABLE_SLACK, EV_NON_FINITE, EV_TENSION_NEGATIVE
 from twinlift.geometry import retract_sphere_pair
@@ -64,9 +65,9 @@ _BLOCK_SCALE = (0, 1, 2, 3, 2, 3, 2, 3)
 #: the parts: inlined into the row bodies, also callable from Python (the single environment)
 _OPTS = {"cache": True, "nogil": True, "inline": "always", "error_model": "numpy"}
 #: one row's body (and the controller): a real call from the loops (inlined into a parallel
-#: loop, Numba's parfor analysis fails on the inlined tuples), without reference counting
-# not _nrt=False (faster, but see twinlift.engine.loop.LOOP: it corrupts the heap of NRT code
-# that links the cached callees)
+#: loop, Numba's parfor analysis fails on the inlined tuples); it borrows its arguments
+#: (twinlift.engine.borrow) rather than turning reference counting off (_nrt=False corrupts
+#: the heap of NRT code that links the cached callees: twinlift.engine.loop.LOOP)
 _ROW = {"cache": True, "nogil": True, "error_model": "numpy"}
 _KERNEL = {"cache": True, "nogil": True, "parallel": True, "error_model": "numpy"}
 _SERIAL = {"cache": True, "nogil": True, "error_model": "numpy"}
@@ -251,6 +252,14 @@ def _step_row(i, actions, autoreset, X, OBS, U, NC, ERR, K, keys, episodes, x0, 
               min_separation, slack_mode, tension_only, applied, clipped, slopes, stage, x_next,
               reward, terminated, truncated, event):
     """Row ``i`` of :func:`step_rows`."""
+    # the arguments without their owners: no reference counting of their row views
+    actions, autoreset, X, OBS, U, NC, ERR, K, keys, episodes = borrowed(
+        (actions, autoreset, X, OBS, U, NC, ERR, K, keys, episodes))
+    x0, scales, xd, qd, dist, p_plant, p_ctrl, gains = borrowed(
+        (x0, scales, xd, qd, dist, p_plant, p_ctrl, gains))
+    action_ref, weights, applied, clipped, slopes, stage, x_next = borrowed(
+        (action_ref, weights, applied, clipped, slopes, stage, x_next))
+    reward, terminated, truncated, event = borrowed((reward, terminated, truncated, event))
     if autoreset[i]:
         episodes[i] += 1
         _reset_row(i, X, OBS, U, NC, ERR, K, keys, episodes, x0, scales, xd, qd, p_ctrl,
