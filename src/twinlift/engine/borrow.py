@@ -16,9 +16,9 @@ The rule that keeps it safe: borrow only a function's own arguments, at its top,
 a borrowed array outlive the call (return it, or store it where the caller keeps it). The caller
 owns the arguments for the whole call, so their memory cannot be freed while the borrowed views
 are in use. Arrays the function allocates itself keep their owners (borrowing those would let
-Numba free them after their last direct use). Unlike ``_nrt=False`` (``engine/loop.py``,
-``LOOP``), nothing is compiled without reference counting: every callee is the same machine code
-an NRT caller links.
+Numba free them after their last direct use). Unlike switching Numba's NRT option off for the
+loop (``engine/loop.py``, ``LOOP``), nothing is compiled without reference counting: every
+callee is the same machine code an NRT caller links.
 """
 
 from __future__ import annotations
