@@ -354,3 +354,31 @@ def test_lane_kernel_equals_the_scenario_per_thread_kernel():
     assert (i_aos[:, batch.I_N_NEGATIVE] > 0).any()  # negative-tension onsets
     for other in ({"solver.integrator": "rk4"}, {"controller.feedforward": "none"}):
         assert not batch.lanes_apply(batch.BatchProblem.from_scenario(sc.replace(other)))
+
+
+def test_lane_kernel_stops_on_the_guards_of_the_one_loop():
+    """The lanes kernel calls lane versions of ``twinlift.guards``: singular cable forces (of
+    either quadrotor, at t = 0 and later) and non-finite controls and error norms stop each lane
+    with the AoS kernel's event, index, step and value, bit for bit."""
+    from twinlift.events import EV_CABLE_FORCE_SINGULAR, EV_NON_FINITE
+    from twinlift.guards import NON_FINITE_CONTROL, NON_FINITE_ERROR
+
+    sc = _short(0.4, **{"controller.min_cable_force": 3.5})
+    spec = SweepSpec(params={"m_r": {"distribution": "uniform", "low": -0.6, "high": 0.6,
+                                     "relative": True, "target": "both"}})
+    problem = batch.BatchProblem.from_scenario(sc)
+    arrays = batch.arrays_from_samples(problem, draw_samples(spec, 20, 5, scenario=sc))
+    arrays.gains[3, 0] = 1e200  # k_x: a thrust that overflows
+    arrays.gains[4, 0] = np.inf
+    arrays.gains[5, 1] = 1e300
+    arrays.x0[6, 3] = 1e160  # v_r: its error norm overflows
+    assert batch.lanes_apply(problem, arrays)
+    m_lanes, i_lanes, _ = batch.run_arrays(problem, arrays, lanes=True)
+    m_aos, i_aos, _ = batch.run_arrays(problem, arrays, lanes=False)
+    np.testing.assert_array_equal(m_lanes, m_aos)
+    np.testing.assert_array_equal(i_lanes, i_aos)
+    fatal = {(int(c), int(j)) for c, j in i_aos[:, [batch.I_FATAL_CODE, batch.I_FATAL_INDEX]]}
+    assert {(0, 0), (EV_CABLE_FORCE_SINGULAR, 1), (EV_CABLE_FORCE_SINGULAR, 2),
+            (EV_NON_FINITE, NON_FINITE_CONTROL), (EV_NON_FINITE, NON_FINITE_ERROR)} <= fatal
+    singular = i_aos[:, batch.I_FATAL_CODE] == EV_CABLE_FORCE_SINGULAR
+    assert (i_aos[singular, batch.I_N_SAMPLES] > 0).any()  # some only after recorded samples

@@ -1,8 +1,12 @@
 """Checks every closed-loop kernel applies at each recorded sample (compiled).
 
 One definition of "which error norm is largest" and "which quantity is not finite", shared by
-the reduced loop (:mod:`twinlift.simulate`), the full loop (:mod:`twinlift.full_loop`) and the
-adaptive path (:mod:`twinlift.stiff`), so that their events mean the same thing.
+the one loop (:mod:`twinlift.engine.loop`: single runs, batches, the adaptive path's replay), the
+lanes kernel (:mod:`twinlift.engine.lanes`, through lane versions for tuples), the Gymnasium
+step and the MuJoCo engine, so that their events mean the same thing. The functions take arrays
+or tuples alike (``len`` and constant indices, no ``.size`` or ``.flat``), and they use selects
+rather than early exits or indices known only at run time, so that the lanes kernel vectorises
+them.
 """
 
 from __future__ import annotations
@@ -30,26 +34,40 @@ def all_finite(a):
 
 
 @njit(cache=True)
-def worst_error(err):
-    """Index of the largest error norm in ``err`` (8,) (the first one on ties)."""
+def largest_error(err):
+    """``(index, value)`` of the largest error norm in ``err`` (8,) — an array or a tuple — (the
+    first one on ties). Selects, and no index known only at run time: the lanes kernel
+    vectorises it."""
     worst = 0
-    for i in range(err.size):
-        if err[i] > err[worst]:
-            worst = i
-    return worst
+    value = err[0]
+    for i in range(1, len(err)):
+        bigger = err[i] > value
+        worst = i if bigger else worst
+        value = err[i] if bigger else value
+    return worst, value
+
+
+@njit(cache=True)
+def entries_finite(v):
+    """True when every entry of the 1-D ``v`` (an array or a tuple) is finite, without an early
+    exit (a select chain: the lanes kernel vectorises it)."""
+    finite = True
+    for c in range(len(v)):
+        finite &= np.isfinite(v[c])
+    return finite
 
 
 @njit(cache=True)
 def non_finite_quantity(u_1, u_2, T_1, T_2, err):
-    """``FINITE``, or which of the sample's controls, tensions or error norms is not finite."""
-    if not (np.isfinite(u_1[0]) and np.isfinite(u_1[1]) and np.isfinite(u_1[2])
-            and np.isfinite(u_2[0]) and np.isfinite(u_2[1]) and np.isfinite(u_2[2])):
-        return NON_FINITE_CONTROL
-    if not (np.isfinite(T_1) and np.isfinite(T_2)):
-        return NON_FINITE_TENSION
-    if not all_finite(err):
-        return NON_FINITE_ERROR
-    return FINITE
+    """``FINITE``, or which of the sample's controls, tensions or error norms is not finite
+    (in that order). ``u_j``: 3-vectors, ``err``: the eight error norms (arrays or tuples)."""
+    control_ok = (np.isfinite(u_1[0]) & np.isfinite(u_1[1]) & np.isfinite(u_1[2])
+                  & np.isfinite(u_2[0]) & np.isfinite(u_2[1]) & np.isfinite(u_2[2]))
+    tension_ok = np.isfinite(T_1) & np.isfinite(T_2)
+    bad = FINITE
+    bad = NON_FINITE_ERROR if not entries_finite(err) else bad
+    bad = NON_FINITE_TENSION if not tension_ok else bad
+    return NON_FINITE_CONTROL if not control_ok else bad
 
 
 # --------------------------------------------------------------------------- the loop's guards
@@ -68,11 +86,12 @@ def fault_before_record(n_1, n_2, problem, problem_index, problem_value, forces,
     the sample is recorded.
     """
     ok_1 = n_1 >= min_cable_force
-    singular = not (ok_1 and n_2 >= min_cable_force)
+    singular = not (ok_1 & (n_2 >= min_cable_force))
     bad = FINITE
     if problem == 0:  # the tensions and norms exist only without a plant problem
         bad = non_finite_quantity(forces[0], forces[1], T_1, T_2, err)
-        if with_moments and bad == FINITE and not all_finite(moments):
+        if with_moments and bad == FINITE and not (entries_finite(moments[0])
+                                                   & entries_finite(moments[1])):
             bad = NON_FINITE_CONTROL
     code = 0
     index = 0
@@ -93,9 +112,9 @@ def fault_before_record(n_1, n_2, problem, problem_index, problem_value, forces,
 def fault_after_record(err, divergence_limit, min_separation, separation):
     """The fatal event after a recorded sample: divergence (an error norm above the limit),
     then quadrotors closer than ``min_separation`` (0: off). Returns ``(code, index, value)``."""
-    worst = worst_error(err)
-    diverged = err[worst] > divergence_limit
-    too_close = min_separation > 0.0 and separation < min_separation
+    worst, largest = largest_error(err)
+    diverged = largest > divergence_limit
+    too_close = (min_separation > 0.0) & (separation < min_separation)
     code = 0
     index = 0
     value = 0.0
@@ -103,7 +122,7 @@ def fault_after_record(err, divergence_limit, min_separation, separation):
     value = separation if too_close else value
     code = EV_DIVERGED if diverged else code
     index = worst if diverged else index
-    value = err[worst] if diverged else value
+    value = largest if diverged else value
     return code, index, value
 
 

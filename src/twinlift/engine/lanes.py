@@ -3,10 +3,11 @@ reduced plant, blocks of :data:`LANES` scenarios stepped together.
 
 Everything it computes per lane comes from the same Python functions as the one loop
 (``control_terms``, ``disturbance_terms``, ``solve_tensions_disturbed``, ``accelerations``, the
-geometry helpers, ``settling_update``), recompiled for tuples by :func:`lane_version`; only the
-skeleton (masks instead of ``break``, the per-lane state in two arrays) and the select chain of
-the guards are its own. Its metrics equal those of the one loop bit for bit
-(``tests/test_batch.py``, ``tests/golden``).
+geometry helpers, ``settling_update``, the guards ``fault_before_record`` and
+``fault_after_record``, ``largest_error``), recompiled for tuples by :func:`lane_version`; only
+the skeleton (masks instead of ``break``, the per-lane state in two arrays, the order in which
+the guards' events win) and the running metrics are its own. Its metrics equal those of the one
+loop bit for bit (``tests/test_batch.py``, ``tests/golden``).
 """
 
 from __future__ import annotations
@@ -16,20 +17,14 @@ from numba import njit, prange
 
 from twinlift.control.geometric import control_terms
 from twinlift.engine.record import write_metrics
-from twinlift.events import (
-    EV_CABLE_FORCE_SINGULAR,
-    EV_DIVERGED,
-    EV_NON_FINITE,
-    EV_TOO_CLOSE,
-    STATUS_COMPLETED,
-    STATUS_STOPPED,
-)
+from twinlift.events import EV_NON_FINITE, STATUS_COMPLETED, STATUS_STOPPED
 from twinlift.geometry import axpy as _axpy_s
 from twinlift.geometry import cross as _cross_s
 from twinlift.geometry import norm as _norm_s
 from twinlift.geometry import tangent as _tangent_s
 from twinlift.geometry import unit as _unit_s
 from twinlift.geometry import vec as _vec_s
+from twinlift.guards import fault_after_record, fault_before_record, largest_error
 from twinlift.layout import (
     FF_EXACT,
     P_L_C,
@@ -111,6 +106,9 @@ _axpy_l = lane_version(_axpy_s)
 _unit_l = lane_version(_unit_s)
 _tangent_l = lane_version(_tangent_s)
 _norm_l = lane_version(_norm_s)
+_before_l = lane_version(fault_before_record)
+_after_l = lane_version(fault_after_record)
+_largest_l = lane_version(largest_error)
 
 
 @njit(error_model="numpy", inline="always", cache=True, nogil=True)
@@ -165,13 +163,6 @@ def _accumulate(rec, e, final, e_max, e_sum):
     """Running final/max/sum of one error norm, updated only where the sample is recorded."""
     return (e if rec else final, e if (rec & (e > e_max)) else e_max,
             (e_sum + e) if rec else e_sum)
-
-
-@njit(inline="always", nogil=True)
-def _larger(j, e, worst, worst_value):
-    """One step of the scalar loop ``if err[j] > err[worst]: worst = j``."""
-    bigger = e > worst_value
-    return (j if bigger else worst), (e if bigger else worst_value)
 
 
 @njit(inline="always", nogil=True)
@@ -313,16 +304,11 @@ def _lanes_block(start, stop, x0, p_ctrl, p_plant, gains, n_steps, dt, xd, qd, s
                  _norm_l(terms.L0.e_wr), _norm_l(terms.C1.e_q), _norm_l(terms.C1.e_w),
                  _norm_l(terms.C2.e_q), _norm_l(terms.C2.e_w))
             alive = I[_I_ALIVE, i] != 0
-            ok_1 = n_1 >= min_cable_force
-            singular = not (ok_1 & (n_2 >= min_cable_force))
-            u_bad = not (np.isfinite(u_1[0]) & np.isfinite(u_1[1]) & np.isfinite(u_1[2])
-                      & np.isfinite(u_2[0]) & np.isfinite(u_2[1]) & np.isfinite(u_2[2]))
-            t_bad = not (np.isfinite(T_1) & np.isfinite(T_2))
-            e_bad = not (np.isfinite(e[0]) & np.isfinite(e[1]) & np.isfinite(e[2])
-                      & np.isfinite(e[3]) & np.isfinite(e[4]) & np.isfinite(e[5])
-                      & np.isfinite(e[6]) & np.isfinite(e[7]))
-            nonfinite = u_bad | t_bad | e_bad
-            rec = alive & (not singular) & (not nonfinite)
+            # the loop's guards (twinlift.guards), lane versions: no plant problem here
+            code_b, index_b, value_b = _before_l(n_1, n_2, 0, 0, 0.0, (u_1, u_2), (u_1, u_2),
+                                                 T_1, T_2, e, min_cable_force, False)
+            faulted = code_b != 0
+            rec = alive & (not faulted)
             F[_F_FIN + 0, i], F[_F_EMAX + 0, i], F[_F_ESUM + 0, i] = _accumulate(
                 rec, e[0], F[_F_FIN + 0, i], F[_F_EMAX + 0, i], F[_F_ESUM + 0, i])
             F[_F_FIN + 1, i], F[_F_EMAX + 1, i], F[_F_ESUM + 1, i] = _accumulate(
@@ -373,45 +359,26 @@ def _lanes_block(start, stop, x0, p_ctrl, p_plant, gains, n_steps, dt, xd, qd, s
             F[_F_FIRSTNEG, i] = kdt if first else old_firstneg
             I[_I_NNEG, i] += (1 if onset_1 else 0) + (1 if onset_2 else 0)
             I[_I_NEV, i] += (1 if flip_1 else 0) + (1 if flip_2 else 0)
-            # the largest error norm, with the scalar loop's tie rule (strict >)
-            worst, worst_value = _larger(1, e[1], 0, e[0])
-            worst, worst_value = _larger(2, e[2], worst, worst_value)
-            worst, worst_value = _larger(3, e[3], worst, worst_value)
-            worst, worst_value = _larger(4, e[4], worst, worst_value)
-            worst, worst_value = _larger(5, e[5], worst, worst_value)
-            worst, worst_value = _larger(6, e[6], worst, worst_value)
-            worst, worst_value = _larger(7, e[7], worst, worst_value)
+            _, largest = _largest_l(e)
             old_lasttol = I[_I_LASTTOL, i]
-            I[_I_LASTTOL, i] = k if (rec & (worst_value > tolerance)) else old_lasttol
-            diverged = rec & (worst_value > divergence_limit)
+            I[_I_LASTTOL, i] = k if (rec & (largest > tolerance)) else old_lasttol
             separation = _separation_l(x, pp)  # unconditionally: no branch in the loop
-            too_close = (rec & (not diverged) & (min_separation > 0.0)
-                         & (separation < min_separation))
+            code_a, index_a, value_a = _after_l(e, divergence_limit, min_separation, separation)
+            after = rec & (code_a != 0)
             x_next = _euler_lane(x, u_1, u_2, T_1, T_2, pp, distk, dt)
             finite_next = (_finite3(x_next[0]) & _finite3(x_next[1]) & _finite3(x_next[2])
                            & _finite3(x_next[3]) & _finite3(x_next[4]) & _finite3(x_next[5])
                            & _finite3(x_next[6]) & _finite3(x_next[7]))
-            next_bad = (rec & (not diverged) & (not too_close) & (not last)
-                        & (not finite_next))
-            halt = (alive & (singular | nonfinite)) | diverged | too_close | next_bad
-            # the fatal event, in the scalar loop's order of checks
-            # chains of selects (a nested conditional expression would become branches)
-            code = EV_NON_FINITE  # a non-finite next state
-            code = EV_TOO_CLOSE if too_close else code
-            code = EV_DIVERGED if diverged else code
-            code = EV_NON_FINITE if nonfinite else code
-            code = EV_CABLE_FORCE_SINGULAR if singular else code
-            bad = 2 if t_bad else 3
-            bad = 1 if u_bad else bad
-            index = 0
-            index = worst if diverged else index
-            index = bad if nonfinite else index
-            index = (2 if ok_1 else 1) if singular else index
-            value = np.nan
-            value = separation if too_close else value
-            value = worst_value if diverged else value
-            value = np.nan if nonfinite else value
-            value = (n_2 if ok_1 else n_1) if singular else value
+            next_bad = rec & (code_a == 0) & (not last) & (not finite_next)
+            halt = (alive & faulted) | after | next_bad
+            # the fatal event, in the scalar loop's order: before record, after, next state
+            # (chains of selects: a nested conditional expression would become branches)
+            code = code_a if after else EV_NON_FINITE
+            code = code_b if faulted else code
+            index = index_a if after else 0
+            index = index_b if faulted else index
+            value = value_a if after else np.nan
+            value = value_b if faulted else value
             step = k + 1 if next_bad else k
             old_fcode = I[_I_FCODE, i]
             I[_I_FCODE, i] = code if halt else old_fcode

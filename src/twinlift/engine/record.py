@@ -19,6 +19,7 @@ from numba import njit
 from twinlift.engine.plants import attitude_error_norms
 from twinlift.engine.vehicle import rotor_squares
 from twinlift.geometry import norm, store, vec
+from twinlift.guards import largest_error
 from twinlift.layout import (
     CMD_SATURATED,
     ERROR_SIZE,
@@ -175,11 +176,7 @@ def record_metrics(out, k, model, X, sample, ws):
                                         np.int64(acc[A_LAST_ABOVE]), settle_fraction)
     acc[A_Z_MAX] = z_max
     acc[A_LAST_ABOVE] = last_above
-    worst = 0
-    for i in range(ERROR_SIZE):
-        if err[i] > err[worst]:
-            worst = i
-    if err[worst] > tolerance:
+    if largest_error(err)[1] > tolerance:
         acc[A_LAST_ABOVE_TOL] = k
     if trace_every > 0 and k % trace_every == 0:
         row = k // trace_every
