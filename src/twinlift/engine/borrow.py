@@ -3,7 +3,7 @@
 Numba counts references to every array it holds (NRT): each array view, each array field read
 out of a named tuple, each argument of an inlined part costs an atomic increment and a matching
 decrement, and the loop's parts read dozens of them per sample. On the paper's reduced run that
-made the 10,000-step Euler kernel 1.6x slower than the pre-redesign loops, which passed loose
+made the paper's 10,000-step Euler run 1.7x slower than the pre-redesign loops, which passed loose
 arrays (``docs/architecture.md``, "Borrowed arguments").
 
 :func:`borrowed` returns its argument — an array, or a tuple / named tuple of arrays, nested to

@@ -197,7 +197,7 @@ def _run_loop(model, opts, sig, X, k_start, k_stop, ws, out, carry, events):
     recorded and finite; status is ``STATUS_STOPPED`` after a fatal event.
     """
     # the caller owns every argument for the whole call: no reference counting inside
-    # (engine/borrow.py; 1.6x on the paper's Euler run)
+    # (engine/borrow.py: the paper's Euler run took 1.7x as long with it)
     model, sig, X, ws, out, carry, events = borrowed((model, sig, X, ws, out, carry, events))
     n_events = np.int64(carry[C_N_EVENTS])
     status = STATUS_COMPLETED
