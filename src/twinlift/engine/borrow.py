@@ -2,9 +2,9 @@
 
 Numba counts references to every array it holds (NRT): each array view, each array field read
 out of a named tuple, each argument of an inlined part costs an atomic increment and a matching
-decrement, and the loop's parts read dozens of them per sample. On the paper's reduced run that
-made the paper's 10,000-step Euler run 1.7x slower than the pre-redesign loops, which passed loose
-arrays (``docs/architecture.md``, "Borrowed arguments").
+decrement, and the loop's parts read dozens of them per sample. That made the paper's
+10,000-step Euler run 1.7x slower than the pre-redesign loops, which passed loose arrays
+(``docs/architecture.md``, "Borrowed arguments").
 
 :func:`borrowed` returns its argument — an array, or a tuple / named tuple of arrays, nested to
 any depth — with the owner of every array cleared (``meminfo`` and ``parent`` null). Numba's
