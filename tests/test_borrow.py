@@ -82,6 +82,9 @@ paper = tl.Scenario.preset("paper").replace({"solver.duration": 0.2})
 ctrl = tl.Controller.from_scenario(paper)
 x = tl.Plant.from_scenario(paper).initial_state().to_array()
 pair = np.stack([x, x])
+sweep = {"samples": 4, "seed": 1, "params": {"m_r": {"distribution": "uniform", "low": -0.1,
+                                                     "high": 0.1, "relative": True}}}
+rows = paper.replace({"solver.integrator": "rk4", "sweep": sweep})
 
 def once():
     tl.simulate(paper, progress=False)
@@ -91,6 +94,7 @@ def once():
         ctrl.step(k * 0.002, x)
     ctrl.reset(0.0, pair)
     ctrl.step(0.0, pair)
+    tl.simulate_batch(rows, 4, progress=False)  # rows: workspaces allocated in the kernel
 
 once()
 gc.collect()
@@ -107,7 +111,8 @@ print(grew, (after.alloc - after.free) - (before.alloc - before.free),
 
 def test_the_loops_that_borrow_leave_the_allocation_count_balanced():
     """The loop and the controller kernel borrow their arguments: over repeated runs (Euler,
-    rk4, ``Controller.step`` on one state and on a batch) every NRT allocation is freed once
+    rk4, ``Controller.step`` on one state and on a batch, a batch of rows whose workspaces the
+    compiled row allocates and lends to the loop) every NRT allocation is freed once
     (``NUMBA_NRT_STATS`` must be set before Numba is imported: a fresh process)."""
     env = {**os.environ, "NUMBA_NRT_STATS": "1"}
     proc = subprocess.run([sys.executable, "-c", _BALANCE], env=env, capture_output=True,
