@@ -10,8 +10,7 @@ spring) are in ``test_vectors_elastic_attitude.py``; here:
   of ``docs/equations.md`` §2.1, solved with NumPy at random states;
 * the power balance ``dE/dt = −c Σ l̇_j² + Σ (applied force)·v_Qj + Σ M_j·Ω_j (+ disturbance
   power)`` as an exact identity of ``engine.plants.plant_rhs`` at random states (no integration),
-  for
-  both plants and with the attitude layer;
+  for both plants and with the attitude layer;
 * tension-only cables: a drop test with slack events and no pushing cable; bit-identical results
   with the bilateral model when the cables stay taut;
 * the attitude layer: ``RᵀR = I``, ``det R = 1`` over the whole ``paper-full`` run, tracking, and

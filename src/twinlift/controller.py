@@ -70,8 +70,8 @@ def _control_rows(pf, pi, ctrl, X, ref, mem, n_history, dt, at_sample, out):
     (2, 5, 3)); each row's memory is ``mem[r]`` (_M_SIZE,) and ``n_history[r]``; results into
     ``out`` (N, _O_SIZE). ``at_sample``: advance the desired-attitude history (a control
     instant) with difference step ``dt`` (s)."""
-    pf, pi, ctrl, X, ref = borrowed((pf, pi, ctrl, X, ref))
-    mem, n_history, out = borrowed((mem, n_history, out))
+    pf, pi, ctrl, X, ref, mem, n_history, out = borrowed((pf, pi, ctrl, X, ref, mem, n_history,
+                                                          out))
     model = _model(pf, pi, ctrl)
     opts = Options(pi[4], dt, 0, pf[_PF_MIN_CABLE], 0.0, 0.0)
     n_state = X.shape[1]

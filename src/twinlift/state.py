@@ -46,12 +46,13 @@ PLANTS: tuple[str, ...] = ("reduced", "elastic")
 _VECTORS: dict[str, dict[str, int]] = {"reduced": STATE_FIELDS, "elastic": ELASTIC_STATE_FIELDS}
 
 
-def writable(a) -> np.ndarray:
-    """``a`` as a C-contiguous, writeable float64 array (a copy only when it is not one).
+def writable(a, dtype=np.float64) -> np.ndarray:
+    """``a`` as a C-contiguous, writeable array of ``dtype`` (a copy only when it is not one).
 
-    Numba's array type includes the read-only flag, so a read-only input (a ``Result``
-    series, a ``Command`` field) would compile every kernel it reaches a second time."""
-    return np.require(a, dtype=np.float64, requirements=("C", "W"))
+    Numba's array type includes the layout and the read-only flag, so a read-only or strided
+    input (a ``Result`` series, a ``Command`` field, a DataFrame's values) would compile every
+    kernel it reaches a second time."""
+    return np.require(a, dtype=dtype, requirements=("C", "W"))
 
 
 def _checked_kind(kind: str, plant: str | None) -> tuple[str, str]:

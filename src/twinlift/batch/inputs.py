@@ -34,6 +34,7 @@ from twinlift.layout import (
     V_ON,
 )
 from twinlift.sampling import DISTURBANCE_CHANNELS
+from twinlift.state import writable
 
 
 @dataclass(frozen=True, eq=False)
@@ -152,7 +153,7 @@ class BatchArrays:
         # values) or an int64/uint64 seed would cost another cold compile of the whole kernel
         for name in _FIELDS:
             dtype = np.int64 if name == "sample_seed" else np.float64
-            object.__setattr__(self, name, np.require(getattr(self, name), dtype, ("C", "W")))
+            object.__setattr__(self, name, writable(getattr(self, name), dtype))
 
     def __len__(self) -> int:
         return self.x0.shape[0]
