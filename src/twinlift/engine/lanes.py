@@ -16,7 +16,7 @@ import numpy as np
 from numba import njit, prange
 
 from twinlift.control.geometric import control_terms
-from twinlift.engine.record import write_metrics
+from twinlift.engine.record import running_error, running_extremes, write_metrics
 from twinlift.events import EV_NON_FINITE, STATUS_COMPLETED, STATUS_STOPPED
 from twinlift.geometry import axpy as _axpy_s
 from twinlift.geometry import cross as _cross_s
@@ -24,7 +24,7 @@ from twinlift.geometry import norm as _norm_s
 from twinlift.geometry import tangent as _tangent_s
 from twinlift.geometry import unit as _unit_s
 from twinlift.geometry import vec as _vec_s
-from twinlift.guards import fault_after_record, fault_before_record, largest_error
+from twinlift.guards import fault_after_record, fault_before_record
 from twinlift.layout import (
     FF_EXACT,
     P_L_C,
@@ -39,7 +39,6 @@ from twinlift.layout import (
     W_R,
     X_R,
 )
-from twinlift.metrics import error_magnitude, settling_update
 from twinlift.models.reduced import accelerations as _accelerations_s
 from twinlift.models.reduced import disturbance_terms, solve_tensions_disturbed
 from twinlift.models.reduced import quadrotor_separation as _quad_distance
@@ -97,8 +96,8 @@ _control_l = lane_version(control_terms)
 _disturbance_l = lane_version(disturbance_terms)
 _tensions_l = lane_version(solve_tensions_disturbed)
 _accelerations_l = lane_version(_accelerations_s)
-_settling_l = lane_version(settling_update)
-_magnitude_l = lane_version(error_magnitude)
+_error_l = lane_version(running_error)
+_extremes_l = lane_version(running_extremes)
 _separation_l = lane_version(_quad_distance)
 _vec_l = lane_version(_vec_s)
 _cross_l = lane_version(_cross_s)
@@ -108,7 +107,6 @@ _tangent_l = lane_version(_tangent_s)
 _norm_l = lane_version(_norm_s)
 _before_l = lane_version(fault_before_record)
 _after_l = lane_version(fault_after_record)
-_largest_l = lane_version(largest_error)
 
 
 @njit(error_model="numpy", inline="always", cache=True, nogil=True)
@@ -156,13 +154,6 @@ def _row5(a, k):
 def _row4(a, k):
     return ((a[k, 0, 0], a[k, 0, 1], a[k, 0, 2]), (a[k, 1, 0], a[k, 1, 1], a[k, 1, 2]),
             (a[k, 2, 0], a[k, 2, 1], a[k, 2, 2]), (a[k, 3, 0], a[k, 3, 1], a[k, 3, 2]))
-
-
-@njit(inline="always", nogil=True)
-def _accumulate(rec, e, final, e_max, e_sum):
-    """Running final/max/sum of one error norm, updated only where the sample is recorded."""
-    return (e if rec else final, e if (rec & (e > e_max)) else e_max,
-            (e_sum + e) if rec else e_sum)
 
 
 @njit(inline="always", nogil=True)
@@ -309,38 +300,27 @@ def _lanes_block(start, stop, x0, p_ctrl, p_plant, gains, n_steps, dt, xd, qd, s
                                                  T_1, T_2, e, min_cable_force, False)
             faulted = code_b != 0
             rec = alive & (not faulted)
-            F[_F_FIN + 0, i], F[_F_EMAX + 0, i], F[_F_ESUM + 0, i] = _accumulate(
+            F[_F_FIN + 0, i], F[_F_EMAX + 0, i], F[_F_ESUM + 0, i] = _error_l(
                 rec, e[0], F[_F_FIN + 0, i], F[_F_EMAX + 0, i], F[_F_ESUM + 0, i])
-            F[_F_FIN + 1, i], F[_F_EMAX + 1, i], F[_F_ESUM + 1, i] = _accumulate(
+            F[_F_FIN + 1, i], F[_F_EMAX + 1, i], F[_F_ESUM + 1, i] = _error_l(
                 rec, e[1], F[_F_FIN + 1, i], F[_F_EMAX + 1, i], F[_F_ESUM + 1, i])
-            F[_F_FIN + 2, i], F[_F_EMAX + 2, i], F[_F_ESUM + 2, i] = _accumulate(
+            F[_F_FIN + 2, i], F[_F_EMAX + 2, i], F[_F_ESUM + 2, i] = _error_l(
                 rec, e[2], F[_F_FIN + 2, i], F[_F_EMAX + 2, i], F[_F_ESUM + 2, i])
-            F[_F_FIN + 3, i], F[_F_EMAX + 3, i], F[_F_ESUM + 3, i] = _accumulate(
+            F[_F_FIN + 3, i], F[_F_EMAX + 3, i], F[_F_ESUM + 3, i] = _error_l(
                 rec, e[3], F[_F_FIN + 3, i], F[_F_EMAX + 3, i], F[_F_ESUM + 3, i])
-            F[_F_FIN + 4, i], F[_F_EMAX + 4, i], F[_F_ESUM + 4, i] = _accumulate(
+            F[_F_FIN + 4, i], F[_F_EMAX + 4, i], F[_F_ESUM + 4, i] = _error_l(
                 rec, e[4], F[_F_FIN + 4, i], F[_F_EMAX + 4, i], F[_F_ESUM + 4, i])
-            F[_F_FIN + 5, i], F[_F_EMAX + 5, i], F[_F_ESUM + 5, i] = _accumulate(
+            F[_F_FIN + 5, i], F[_F_EMAX + 5, i], F[_F_ESUM + 5, i] = _error_l(
                 rec, e[5], F[_F_FIN + 5, i], F[_F_EMAX + 5, i], F[_F_ESUM + 5, i])
-            F[_F_FIN + 6, i], F[_F_EMAX + 6, i], F[_F_ESUM + 6, i] = _accumulate(
+            F[_F_FIN + 6, i], F[_F_EMAX + 6, i], F[_F_ESUM + 6, i] = _error_l(
                 rec, e[6], F[_F_FIN + 6, i], F[_F_EMAX + 6, i], F[_F_ESUM + 6, i])
-            F[_F_FIN + 7, i], F[_F_EMAX + 7, i], F[_F_ESUM + 7, i] = _accumulate(
+            F[_F_FIN + 7, i], F[_F_EMAX + 7, i], F[_F_ESUM + 7, i] = _error_l(
                 rec, e[7], F[_F_FIN + 7, i], F[_F_EMAX + 7, i], F[_F_ESUM + 7, i])
-            old_tmin1 = F[_F_TMIN1, i]
-            F[_F_TMIN1, i] = T_1 if (rec & (T_1 < old_tmin1)) else old_tmin1
-            old_tmin2 = F[_F_TMIN2, i]
-            F[_F_TMIN2, i] = T_2 if (rec & (T_2 < old_tmin2)) else old_tmin2
-            thrust_1 = np.sqrt(u_1[0] * u_1[0] + u_1[1] * u_1[1] + u_1[2] * u_1[2])
-            thrust_2 = np.sqrt(u_2[0] * u_2[0] + u_2[1] * u_2[1] + u_2[2] * u_2[2])
-            old_upk1 = F[_F_UPK1, i]
-            F[_F_UPK1, i] = thrust_1 if (rec & (thrust_1 > old_upk1)) else old_upk1
-            old_upk2 = F[_F_UPK2, i]
-            F[_F_UPK2, i] = thrust_2 if (rec & (thrust_2 > old_upk2)) else old_upk2
-            z_max, last_above = _settling_l(_magnitude_l(e), k, F[_F_ZMAX, i], I[_I_LAST, i],
-                                            settle_fraction)
-            old_zmax = F[_F_ZMAX, i]
-            F[_F_ZMAX, i] = z_max if rec else old_zmax
-            old_last = I[_I_LAST, i]
-            I[_I_LAST, i] = last_above if rec else old_last
+            (F[_F_TMIN1, i], F[_F_TMIN2, i], F[_F_UPK1, i], F[_F_UPK2, i], F[_F_ZMAX, i],
+             I[_I_LAST, i], I[_I_LASTTOL, i], _, _) = _extremes_l(
+                rec, k, e, T_1, T_2, u_1, u_2, F[_F_TMIN1, i], F[_F_TMIN2, i], F[_F_UPK1, i],
+                F[_F_UPK2, i], F[_F_ZMAX, i], I[_I_LAST, i], I[_I_LASTTOL, i], settle_fraction,
+                tolerance)
             old_nrec = I[_I_NREC, i]
             I[_I_NREC, i] = (k + 1) if rec else old_nrec
             # taut-cable validity: onsets and ends of T_j < 0
@@ -359,9 +339,6 @@ def _lanes_block(start, stop, x0, p_ctrl, p_plant, gains, n_steps, dt, xd, qd, s
             F[_F_FIRSTNEG, i] = kdt if first else old_firstneg
             I[_I_NNEG, i] += (1 if onset_1 else 0) + (1 if onset_2 else 0)
             I[_I_NEV, i] += (1 if flip_1 else 0) + (1 if flip_2 else 0)
-            _, largest = _largest_l(e)
-            old_lasttol = I[_I_LASTTOL, i]
-            I[_I_LASTTOL, i] = k if (rec & (largest > tolerance)) else old_lasttol
             separation = _separation_l(x, pp)  # unconditionally: no branch in the loop
             code_a, index_a, value_a = _after_l(e, divergence_limit, min_separation, separation)
             after = rec & (code_a != 0)

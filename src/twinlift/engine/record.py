@@ -146,6 +146,41 @@ def new_accumulator():
 
 
 @njit(cache=True, nogil=True, inline="always")
+def running_error(rec, e, final, e_max, e_sum):
+    """One error norm ``e`` into its running (final value, maximum, sum), where ``rec``.
+
+    Selects, not branches, so that the lanes kernel (:mod:`twinlift.engine.lanes`, which
+    calls this with a mask) vectorises; :func:`record_metrics` calls it with ``True``.
+    """
+    return (e if rec else final, e if (rec & (e > e_max)) else e_max,
+            (e_sum + e) if rec else e_sum)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def running_extremes(rec, k, err, T_1, T_2, u_1, u_2, tension_min_1, tension_min_2,
+                     thrust_peak_1, thrust_peak_2, z_max, last_above, last_above_tol,
+                     settle_fraction, tolerance):
+    """Sample k into the running extremes, where ``rec`` (selects, as :func:`running_error`).
+
+    ``err`` the 8 error norms, ``T_j`` the tensions (N), ``u_j`` the control forces (3,) (N),
+    array or tuple; returns the new (tension minima, thrust peaks (N), max of ``|z|``, last
+    sample above the settling threshold, last sample with an error norm above ``tolerance``)
+    and the two thrusts ``|u_j|`` (N) of this sample.
+    """
+    thrust_1 = np.sqrt(u_1[0] * u_1[0] + u_1[1] * u_1[1] + u_1[2] * u_1[2])
+    thrust_2 = np.sqrt(u_2[0] * u_2[0] + u_2[1] * u_2[1] + u_2[2] * u_2[2])
+    new_z_max, new_last_above = settling_update(error_magnitude(err), k, z_max, last_above,
+                                                settle_fraction)
+    _, largest = largest_error(err)
+    return (T_1 if (rec & (T_1 < tension_min_1)) else tension_min_1,
+            T_2 if (rec & (T_2 < tension_min_2)) else tension_min_2,
+            thrust_1 if (rec & (thrust_1 > thrust_peak_1)) else thrust_peak_1,
+            thrust_2 if (rec & (thrust_2 > thrust_peak_2)) else thrust_peak_2,
+            new_z_max if rec else z_max, new_last_above if rec else last_above,
+            k if (rec & (largest > tolerance)) else last_above_tol, thrust_1, thrust_2)
+
+
+@njit(cache=True, nogil=True, inline="always")
 def record_metrics(out, k, model, X, sample, ws):
     """Sample k into the running metrics ``out`` = (acc (ACC_SIZE,), settle_fraction,
     tolerance, trace_every (0: no traces), trace_state (m, 24), trace_errors (m, 8),
@@ -153,31 +188,18 @@ def record_metrics(out, k, model, X, sample, ws):
     acc, settle_fraction, tolerance, trace_every, tr_state, tr_err, tr_tension, tr_thrust = out
     err = ws.err
     for i in range(ERROR_SIZE):
-        e = err[i]
-        acc[A_FINAL + i] = e
-        if e > acc[A_MAX + i]:
-            acc[A_MAX + i] = e
-        acc[A_SUM + i] += e
+        acc[A_FINAL + i], acc[A_MAX + i], acc[A_SUM + i] = running_error(
+            True, err[i], acc[A_FINAL + i], acc[A_MAX + i], acc[A_SUM + i])
     T_1 = sample.T_1
     T_2 = sample.T_2
-    if T_1 < acc[A_TENSION_MIN]:
-        acc[A_TENSION_MIN] = T_1
-    if T_2 < acc[A_TENSION_MIN + 1]:
-        acc[A_TENSION_MIN + 1] = T_2
-    u_1 = sample.u_1
-    u_2 = sample.u_2
-    thrust_1 = np.sqrt(u_1[0] * u_1[0] + u_1[1] * u_1[1] + u_1[2] * u_1[2])
-    thrust_2 = np.sqrt(u_2[0] * u_2[0] + u_2[1] * u_2[1] + u_2[2] * u_2[2])
-    if thrust_1 > acc[A_THRUST_PEAK]:
-        acc[A_THRUST_PEAK] = thrust_1
-    if thrust_2 > acc[A_THRUST_PEAK + 1]:
-        acc[A_THRUST_PEAK + 1] = thrust_2
-    z_max, last_above = settling_update(error_magnitude(err), k, acc[A_Z_MAX],
-                                        np.int64(acc[A_LAST_ABOVE]), settle_fraction)
-    acc[A_Z_MAX] = z_max
+    (acc[A_TENSION_MIN], acc[A_TENSION_MIN + 1], acc[A_THRUST_PEAK], acc[A_THRUST_PEAK + 1],
+     acc[A_Z_MAX], last_above, last_above_tol, thrust_1, thrust_2) = running_extremes(
+        True, k, err, T_1, T_2, sample.u_1, sample.u_2, acc[A_TENSION_MIN],
+        acc[A_TENSION_MIN + 1], acc[A_THRUST_PEAK], acc[A_THRUST_PEAK + 1], acc[A_Z_MAX],
+        np.int64(acc[A_LAST_ABOVE]), np.int64(acc[A_LAST_ABOVE_TOL]), settle_fraction,
+        tolerance)
     acc[A_LAST_ABOVE] = last_above
-    if largest_error(err)[1] > tolerance:
-        acc[A_LAST_ABOVE_TOL] = k
+    acc[A_LAST_ABOVE_TOL] = last_above_tol
     if trace_every > 0 and k % trace_every == 0:
         row = k // trace_every
         state = measured_state(model, X, ws)
