@@ -25,7 +25,7 @@ from twinlift.control import geometric
 from twinlift.engine import loop, plants
 from twinlift.engine.compile import compile_scenario, initial_full_state
 from twinlift.engine.plants import FULL, REDUCED, new_workspace
-from twinlift.engine.record import record_metrics, record_series
+from twinlift.engine.record import record_metrics, record_series, running_error, running_extremes
 from twinlift.events import (
     EV_CABLE_FORCE_SINGULAR,
     EV_DIVERGED,
@@ -157,6 +157,28 @@ def test_fault_after_record_divergence_wins_over_separation():
     assert fault_after_record(err, 8.0, 1.0, 0.5) == (EV_DIVERGED, 4, 9.0)
     assert fault_after_record(err, 10.0, 1.0, 0.5) == (EV_TOO_CLOSE, 0, 0.5)
     assert fault_after_record(err, 10.0, 0.0, 0.5) == (0, 0, 0.0)  # 0: no separation guard
+
+
+def test_running_metrics_update_under_the_mask_only():
+    """The updates record_metrics makes (mask True) and the lanes kernel makes (its mask)."""
+    assert running_error(True, 2.0, 1.0, 3.0, 10.0) == (2.0, 3.0, 12.0)
+    assert running_error(True, 4.0, 1.0, 3.0, 10.0) == (4.0, 4.0, 14.0)
+    assert running_error(False, 4.0, 1.0, 3.0, 10.0) == (1.0, 3.0, 10.0)
+    final, e_max, e_sum = running_error(True, np.nan, 1.0, 3.0, 10.0)  # NaN never is a max
+    assert np.isnan(final) and e_max == 3.0 and np.isnan(e_sum)
+    err = np.array([0.1, 0.0, 0.0, 0.0, 0.7, 0.0, 0.0, 0.0])
+    u_1, u_2 = np.array([3.0, 0.0, 4.0]), np.array([0.0, 0.0, 2.0])
+    old = (8.0, 1.0, 4.0, 9.0, 0.5, 3, 2)  # T mins, thrust peaks, |z| max, last above (2)
+    new = running_extremes(True, 7, err, 6.0, 2.0, u_1, u_2, *old, 0.02, 0.5)
+    z = np.linalg.norm(err)
+    assert new == (6.0, 1.0, 5.0, 9.0, z, 7, 7, 5.0, 2.0)
+    assert running_extremes(False, 7, err, 6.0, 2.0, u_1, u_2, *old, 0.02, 0.5) == (
+        *old, 5.0, 2.0)
+    below = running_extremes(True, 7, 0.01 * err, 9.0, 2.0, u_1, u_2, *old, 0.02, 0.5)
+    assert below[4:7] == (0.5, 3, 2)  # |z| under 2 % of the max so far, every norm under 0.5
+    # arrays and tuples give the same numbers (the lanes kernel passes tuples)
+    assert running_extremes(True, 7, tuple(err), 6.0, 2.0, tuple(u_1), tuple(u_2), *old, 0.02,
+                            0.5) == new
 
 
 @njit(cache=True)

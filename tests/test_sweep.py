@@ -22,6 +22,7 @@ import twinlift as tl
 from twinlift import batch, sweep
 from twinlift.cli import main
 from twinlift.cli.common import EXIT_INTERRUPTED
+from twinlift.io import tables
 from twinlift.layout import ERROR_NAMES
 
 
@@ -72,7 +73,7 @@ def test_in_process_sweep_writes_everything(in_process):
                  "settling_times.png"):
         assert (out / name).stat().st_size > 0
     # the table equals simulate_batch on the stored samples, and the samples equal a fresh draw
-    samples = sweep._read_samples(out / "samples.h5")
+    samples = tables.read_samples(out / "samples.h5")
     pd.testing.assert_frame_equal(
         samples, tl.sampling.draw_samples(_scenario().sweep, scenario=_scenario()),
         check_exact=True)
@@ -345,28 +346,28 @@ def test_a_chunk_file_appears_complete_under_its_final_name_only(tmp_path, monke
         seen["listing_before"] = sorted(p.name for p in (tmp_path / "chunks").iterdir())
         real_replace(src, dst)
 
-    monkeypatch.setattr(sweep.os, "replace", replace)
+    monkeypatch.setattr(tables.os, "replace", replace)
     metrics, imetrics = np.ones((3, 2)), np.zeros((3, 1), np.int64)
-    sweep._save_chunk(tmp_path, 7, 21, 24, metrics, imetrics)
+    tables.save_chunk(tmp_path, 7, 21, 24, metrics, imetrics)
     # while being written, nothing in the folder matches the finished-chunk pattern
     assert not fnmatch.filter(seen["listing_before"], "chunk-*.npz"), seen["listing_before"]
     assert seen["final"] == tmp_path / "chunks" / "chunk-000007.npz"
-    assert sweep._finished_chunks(tmp_path) == {7}
-    m, im = sweep._load_chunk(tmp_path, 7, 21, 24)
+    assert tables.finished_chunks(tmp_path) == {7}
+    m, im = tables.load_chunk(tmp_path, 7, 21, 24)
     np.testing.assert_array_equal(m, metrics)
     np.testing.assert_array_equal(im, imetrics)
 
 
 def test_ctrl_c_between_a_chunk_write_and_its_bookkeeping_keeps_the_chunk(tmp_path,
                                                                           monkeypatch):
-    real = sweep._save_chunk
+    real = tables.save_chunk
 
     def save_then_interrupt(out, c, *args):
         real(out, c, *args)
         if c == 1:  # chunk 1 is on disk, but run_sweep has not recorded it yet
             raise KeyboardInterrupt
 
-    monkeypatch.setattr(sweep, "_save_chunk", save_then_interrupt)
+    monkeypatch.setattr(tables, "save_chunk", save_then_interrupt)
     outcome = sweep.run_sweep(_scenario(), out=tmp_path / "o", progress=False, figures=False,
                               worst=0)
     assert outcome.status == "interrupted" and outcome.chunks_run == [0, 1]

@@ -3,11 +3,11 @@ reduced plant, blocks of :data:`LANES` scenarios stepped together.
 
 Everything it computes per lane comes from the same Python functions as the one loop
 (``control_terms``, ``disturbance_terms``, ``solve_tensions_disturbed``, ``accelerations``, the
-geometry helpers, ``settling_update``, the guards ``fault_before_record`` and
-``fault_after_record``, ``largest_error``), recompiled for tuples by :func:`lane_version`; only
-the skeleton (masks instead of ``break``, the per-lane state in two arrays, the order in which
-the guards' events win) and the running metrics are its own. Its metrics equal those of the one
-loop bit for bit (``tests/test_batch.py``, ``tests/golden``).
+geometry helpers, the guards ``fault_before_record`` and ``fault_after_record``, the running
+metrics ``running_error`` and ``running_extremes`` of ``record_metrics``), recompiled for tuples
+by :func:`lane_version`; only the skeleton (masks instead of ``break``, the per-lane state in
+two arrays, the taut-cable onsets, the order in which the guards' events win) is its own. Its
+metrics equal those of the one loop bit for bit (``tests/test_batch.py``, ``tests/golden``).
 """
 
 from __future__ import annotations

@@ -29,7 +29,8 @@ Ctrl-C keeps every finished chunk and writes a partial ``sweep.h5``/``sweep.json
 ``resume=True`` (``--resume``) continues from the folder without redoing finished chunks.
 
 This module runs the chunks and assembles the table; what the table says (summary, worst cases,
-figures) is :mod:`twinlift.sweep.report`.
+figures) is :mod:`twinlift.sweep.report`, and how the files are written is
+:mod:`twinlift.io.tables`.
 """
 
 from __future__ import annotations
@@ -53,6 +54,7 @@ from twinlift.batch import (
     run_arrays,
 )
 from twinlift.errors import ScenarioError
+from twinlift.io import tables
 from twinlift.sweep.report import (  # noqa: F401  (QUANTILES, summarize: re-exported)
     QUANTILES,
     json_default,
@@ -107,72 +109,10 @@ def run_chunk(problem: BatchProblem, samples, parallel: bool | None = None,
     return metrics, imetrics
 
 
-# ------------------------------------------------------------------------------------------------
-# tables in HDF5 (h5py: no extra dependency)
-# ------------------------------------------------------------------------------------------------
-
-
-def write_table(group, table) -> None:
-    """One dataset per column (categoricals as int codes + a ``categories`` attribute)."""
-    import pandas as pd
-
-    group.attrs["columns"] = json.dumps([str(c) for c in table.columns])
-    group.create_dataset("index", data=np.asarray(table.index, dtype=np.int64))
-    for i, column in enumerate(table.columns):
-        values = table[column]
-        name = f"c{i:04d}"
-        if isinstance(values.dtype, pd.CategoricalDtype):
-            ds = group.create_dataset(name, data=values.cat.codes.to_numpy(np.int64))
-            ds.attrs["categories"] = json.dumps([str(c) for c in values.cat.categories])
-        else:
-            ds = group.create_dataset(name, data=values.to_numpy())
-        ds.attrs["name"] = str(column)
-
-
-def read_table(group):
-    import pandas as pd
-
-    columns = json.loads(group.attrs["columns"])
-    data = {}
-    for i, column in enumerate(columns):
-        ds = group[f"c{i:04d}"]
-        values = ds[()]
-        if "categories" in ds.attrs:
-            categories = json.loads(ds.attrs["categories"])
-            values = pd.Categorical.from_codes(values, categories=categories)
-        data[column] = values
-    return pd.DataFrame(data, index=pd.Index(group["index"][()], name="sample"))
-
-
 def load_sweep(path: str | Path):
-    """The table of a ``sweep.h5`` (samples joined with metrics) and its attributes."""
-    import h5py
-
-    path = Path(path)
-    if path.is_dir():
-        path = path / "sweep.h5"
-    with h5py.File(path, "r") as f:
-        samples = read_table(f["samples"])
-        metrics = read_table(f["metrics"])
-        attrs = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()}
-    table = samples.join(metrics) if len(samples.columns) else metrics
-    return table, attrs
-
-
-def _write_samples(path: Path, samples) -> None:
-    import h5py
-
-    tmp = path.with_suffix(".tmp")
-    with h5py.File(tmp, "w") as f:
-        write_table(f.create_group("samples"), samples)
-    os.replace(tmp, path)
-
-
-def _read_samples(path: Path):
-    import h5py
-
-    with h5py.File(path, "r") as f:
-        return read_table(f["samples"])
+    """The table of a ``sweep.h5`` (or of its folder): samples joined with metrics, and its
+    attributes (dict)."""
+    return tables.read_sweep_file(path)
 
 
 # ------------------------------------------------------------------------------------------------
@@ -190,44 +130,6 @@ def _samples_digest(samples) -> str:
         h.update(str(column).encode())
         h.update(np.ascontiguousarray(samples[column].to_numpy()).tobytes())
     return h.hexdigest()
-
-
-def _chunk_path(out: Path, c: int) -> Path:
-    return out / "chunks" / f"chunk-{c:06d}.npz"
-
-
-def _chunk_tmp_path(out: Path, c: int) -> Path:
-    """Where chunk ``c`` is written before its rename: never matches ``chunk-*.npz``."""
-    return out / "chunks" / f".chunk-{c:06d}.npz.tmp"
-
-
-def _save_chunk(out: Path, c: int, start: int, stop: int, metrics, imetrics) -> None:
-    """Write chunk ``c`` atomically: its final name appears only once the file is complete."""
-    path, tmp = _chunk_path(out, c), _chunk_tmp_path(out, c)
-    with open(tmp, "wb") as f:  # a file object: np.savez would append ".npz" to a name
-        np.savez(f, start=start, stop=stop, metrics=metrics, imetrics=imetrics)
-    os.replace(tmp, path)  # atomic: a chunk file is either complete or absent
-
-
-def _load_chunk(out: Path, c: int, start: int, stop: int):
-    with np.load(_chunk_path(out, c)) as data:
-        if int(data["start"]) != start or int(data["stop"]) != stop:
-            raise ScenarioError(f"{_chunk_path(out, c)}: holds samples {int(data['start'])}.."
-                                f"{int(data['stop'])}, expected {start}..{stop}",
-                                field="--resume")
-        return data["metrics"], data["imetrics"]
-
-
-def _finished_chunks(out: Path) -> set[int]:
-    folder = out / "chunks"
-    if not folder.is_dir():
-        return set()
-    done = set()
-    for p in folder.glob("chunk-*.npz"):
-        stem = p.name[len("chunk-"):-len(".npz")]
-        if stem.isdigit():
-            done.add(int(stem))
-    return done
 
 
 def run_sweep(scenario, *, samples: int | None = None, seed: int | None = None, spec=None,
@@ -281,7 +183,7 @@ def run_sweep(scenario, *, samples: int | None = None, seed: int | None = None, 
     manifest = {"version": MANIFEST_VERSION, "samples": n, "seed": seed,
                 "chunk_size": int(chunk_size), "scenario": base,
                 "spec": spec.model_dump(mode="json"), "samples_sha256": _samples_digest(table)}
-    done_on_disk = _finished_chunks(out)
+    done_on_disk = tables.finished_chunks(out)
     if old is not None and (resume or done_on_disk):
         if not resume:
             raise ScenarioError(f"{out} already holds a sweep ({len(done_on_disk)} finished "
@@ -299,7 +201,7 @@ def run_sweep(scenario, *, samples: int | None = None, seed: int | None = None, 
     (out / "chunks").mkdir(parents=True, exist_ok=True)
     if old is None or not resume:
         manifest_path.write_text(json.dumps(manifest, indent=1) + "\n")
-        _write_samples(out / "samples.h5", table)
+        tables.write_samples(out / "samples.h5", table)
 
     n_chunks = math.ceil(n / chunk_size)
     bounds = [(c * chunk_size, min(n, (c + 1) * chunk_size)) for c in range(n_chunks)]
@@ -316,7 +218,7 @@ def run_sweep(scenario, *, samples: int | None = None, seed: int | None = None, 
 
     def finish(c, metrics, imetrics):
         start, stop = bounds[c]
-        _save_chunk(out, c, start, stop, metrics, imetrics)
+        tables.save_chunk(out, c, start, stop, metrics, imetrics)
         computed.append(c)
         if bar is not None:
             bar.update(stop - start)
@@ -337,7 +239,7 @@ def run_sweep(scenario, *, samples: int | None = None, seed: int | None = None, 
         status = "interrupted"
         # a Ctrl-C between a chunk's rename and its bookkeeping must not lose the chunk: the
         # folder held none of ``todo`` at the start, so each one on disk now was written here
-        computed[:] = sorted(set(computed) | (_finished_chunks(out) & set(todo)))
+        computed[:] = sorted(set(computed) | (tables.finished_chunks(out) & set(todo)))
     finally:
         if bar is not None:
             bar.close()
@@ -412,13 +314,11 @@ class SweepFailed(RuntimeError):
 
 def _assemble(scenario, problem, table, bounds, out, status, computed, reused, elapsed, *,
               worst, figures, seed, spec) -> SweepOutcome:
-    import h5py
-
     done = sorted(set(computed) | set(reused))
     pieces_m, pieces_i, rows = [], [], []
     for c in done:
         start, stop = bounds[c]
-        m, im = _load_chunk(out, c, start, stop)
+        m, im = tables.load_chunk(out, c, start, stop)
         pieces_m.append(m)
         pieces_i.append(im)
         rows.extend(range(start, stop))
@@ -442,20 +342,13 @@ def _assemble(scenario, problem, table, bounds, out, status, computed, reused, e
                         f"completed without a fatal event, and every error norm <= "
                         f"{problem.tolerance} during the final {problem.window} s")})
     summary["worst"] = write_worst(scenario, full, out, worst)
-    tmp = out / "sweep.h5.tmp"
-    with h5py.File(tmp, "w") as f:
-        write_table(f.create_group("samples"), samples)
-        write_table(f.create_group("metrics"), result)
-        f.attrs["status"] = "completed" if status == "completed" else "partial"
-        f.attrs["scenario_toml"] = scenario_without_sweep(scenario).to_toml()
-        f.attrs["spec"] = json.dumps(spec.model_dump(mode="json"))
-        f.attrs["seed"] = seed
-        f.attrs["samples"] = len(table)
-        f.attrs["samples_done"] = len(rows)
-        from twinlift._version import __version__
+    from twinlift._version import __version__
 
-        f.attrs["twinlift_version"] = __version__
-    os.replace(tmp, out / "sweep.h5")
+    tables.write_sweep_file(out / "sweep.h5", samples, result, {
+        "status": "completed" if status == "completed" else "partial",
+        "scenario_toml": scenario_without_sweep(scenario).to_toml(),
+        "spec": json.dumps(spec.model_dump(mode="json")), "seed": seed, "samples": len(table),
+        "samples_done": len(rows), "twinlift_version": __version__})
     if figures and len(full):
         summary["figures"] = [p.name for p in sweep_figures(full, problem, scenario, out)]
     (out / "sweep.json").write_text(json.dumps(summary, indent=2, default=json_default) + "\n")
