@@ -71,8 +71,6 @@ CableTerms = namedtuple(
 )
 ControlTerms = namedtuple("ControlTerms", "D0 L0 L1 L2 C1 C2")
 
-_E3 = (0.0, 0.0, 1.0)
-
 
 @njit(cache=True)
 def desired_rod_rates(qd0, qd1, qd2, qd3, qd4):

@@ -245,14 +245,6 @@ def _rod_quat(q_r, out):
     out[0], out[1], out[2], out[3] = w / m, 0.0, y / m, z / m
 
 
-def rod_quat(q_r: np.ndarray) -> np.ndarray:
-    """The rod's quaternion (w, x, y, z): the shortest rotation taking e1 to ``q_r`` (its angle
-    about its own axis is not part of twinlift's state; this fixes it)."""
-    out = np.empty(4)
-    _rod_quat(np.asarray(q_r, dtype=float), out)
-    return out
-
-
 @njit(cache=True)
 def _to_mujoco(X, qpos, qvel, quad_q, quad_v, rod_q, rod_v, attitude):
     """Kernel of :meth:`StateMap.to_mujoco` (see there)."""
