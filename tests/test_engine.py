@@ -33,7 +33,7 @@ from twinlift.events import (
     EV_THRUST_SINGULAR,
     EV_TOO_CLOSE,
 )
-from twinlift.guards import fault_after_record, fault_before_record
+from twinlift.guards import cable_state_update, fault_after_record, fault_before_record
 from twinlift.layout import FULL_SIZE
 
 
@@ -179,6 +179,26 @@ def test_running_metrics_update_under_the_mask_only():
     # arrays and tuples give the same numbers (the lanes kernel passes tuples)
     assert running_extremes(True, 7, tuple(err), 6.0, 2.0, tuple(u_1), tuple(u_2), *old, 0.02,
                             0.5) == new
+
+
+@pytest.mark.parametrize("tension_only", [False, True])
+def test_cable_state_counts_onsets_and_ends_under_the_mask(tension_only):
+    """The one loop's slack / negative-tension events and the lanes kernel's counts."""
+    slack, n_neg, first = False, 0, -1
+    changes = []
+    for k, T in enumerate([3.0, 0.0, -1.0, 2.0, -0.5, -0.5, 1.0]):
+        slack, changed, n_neg, first = cable_state_update(True, T, tension_only, slack, n_neg,
+                                                          first, k)
+        changes.append(changed)
+    # T = 0 is slack for a tension-only cable; for a taut cable only T < 0 is an onset
+    if tension_only:
+        assert changes == [False, True, False, True, True, False, True]
+        assert (n_neg, first) == (2, 1)
+    else:
+        assert changes == [False, False, True, True, True, False, True]
+        assert (n_neg, first) == (2, 2)
+    assert cable_state_update(False, -1.0, tension_only, False, 0, -1, 5) == (False, False, 0,
+                                                                            -1)
 
 
 @njit(cache=True)

@@ -131,3 +131,19 @@ def is_slack(T, tension_only):
     """A tension-only cable is slack at T = 0; otherwise T < 0 means the taut-cable (reduced)
     or bilateral-spring (elastic) model pushes."""
     return T <= 0.0 if tension_only else T < 0.0
+
+
+@njit(cache=True, nogil=True, inline="always")
+def cable_state_update(rec, T, tension_only, slack, n_negative, first_negative, k):
+    """Cable state at sample k, where ``rec`` (selects: the lanes kernel passes a mask).
+
+    ``slack`` (bool): the cable was slack (tension-only) or its tension negative at the last
+    recorded sample; ``n_negative``: onsets so far; ``first_negative``: the sample of the
+    first onset, −1 if none. Returns the new ``(slack, changed, n_negative, first_negative)``;
+    ``changed`` means an event (onset or end).
+    """
+    now = is_slack(T, tension_only)
+    changed = rec & (now != slack)
+    onset = changed & now
+    return (now if changed else slack, changed, n_negative + (1 if onset else 0),
+            k if (onset & (first_negative < 0)) else first_negative)

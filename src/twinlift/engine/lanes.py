@@ -3,11 +3,12 @@ reduced plant, blocks of :data:`LANES` scenarios stepped together.
 
 Everything it computes per lane comes from the same Python functions as the one loop
 (``control_terms``, ``disturbance_terms``, ``solve_tensions_disturbed``, ``accelerations``, the
-geometry helpers, the guards ``fault_before_record`` and ``fault_after_record``, the running
-metrics ``running_error`` and ``running_extremes`` of ``record_metrics``), recompiled for tuples
-by :func:`lane_version`; only the skeleton (masks instead of ``break``, the per-lane state in
-two arrays, the taut-cable onsets, the order in which the guards' events win) is its own. Its
-metrics equal those of the one loop bit for bit (``tests/test_batch.py``, ``tests/golden``).
+geometry helpers, the guards ``fault_before_record``, ``fault_after_record`` and
+``cable_state_update``, the running metrics ``running_error`` and ``running_extremes`` of
+``record_metrics``), recompiled for tuples by :func:`lane_version`; only the skeleton (masks
+instead of ``break``, the per-lane state in two arrays, the order in which the guards' events
+win) is its own. Its metrics equal those of the one loop bit for bit (``tests/test_batch.py``,
+``tests/golden``).
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ from twinlift.geometry import norm as _norm_s
 from twinlift.geometry import tangent as _tangent_s
 from twinlift.geometry import unit as _unit_s
 from twinlift.geometry import vec as _vec_s
-from twinlift.guards import fault_after_record, fault_before_record
+from twinlift.guards import cable_state_update, fault_after_record, fault_before_record
 from twinlift.layout import (
     FF_EXACT,
     P_L_C,
@@ -107,6 +108,7 @@ _tangent_l = lane_version(_tangent_s)
 _norm_l = lane_version(_norm_s)
 _before_l = lane_version(fault_before_record)
 _after_l = lane_version(fault_after_record)
+_cable_l = lane_version(cable_state_update)
 
 
 @njit(error_model="numpy", inline="always", cache=True, nogil=True)
@@ -222,9 +224,8 @@ _F_TMIN2 = 69
 _F_UPK1 = 70
 _F_UPK2 = 71
 _F_ZMAX = 72
-_F_FIRSTNEG = 73
-_F_FVALUE = 74
-_F_ROWS = 75
+_F_FVALUE = 73
+_F_ROWS = 74
 _I_LAST = 0
 _I_LASTTOL = 1
 _I_NEV = 2
@@ -236,7 +237,8 @@ _I_SL1 = 7
 _I_SL2 = 8
 _I_ALIVE = 9
 _I_NREC = 10
-_I_ROWS = 11
+_I_FIRSTNEG = 11
+_I_ROWS = 12
 
 
 @njit(error_model="numpy", cache=True, nogil=True)
@@ -266,18 +268,17 @@ def _lanes_block(start, stop, x0, p_ctrl, p_plant, gains, n_steps, dt, xd, qd, s
         F[_F_UPK1, i] = -np.inf
         F[_F_UPK2, i] = -np.inf
         F[_F_ZMAX, i] = 0.0
-        F[_F_FIRSTNEG, i] = np.nan
         F[_F_FVALUE, i] = np.nan
         I[_I_LAST, i] = -1
         I[_I_LASTTOL, i] = -1
         I[_I_FSTEP, i] = -1
+        I[_I_FIRSTNEG, i] = -1
         I[_I_ALIVE, i] = 1
     for k in range(n_steps + 1):
         xdk = _row5(xd, k)
         qdk = _row5(qd, k)
         distk = _row4(shared_dist, k)
         last = k == n_steps
-        kdt = np.float64(k) * dt
         for i in range(n_lanes):
             x = _state_column(F, i)
             pc = _column6(F, _F_PC, i)
@@ -323,21 +324,15 @@ def _lanes_block(start, stop, x0, p_ctrl, p_plant, gains, n_steps, dt, xd, qd, s
                 tolerance)
             old_nrec = I[_I_NREC, i]
             I[_I_NREC, i] = (k + 1) if rec else old_nrec
-            # taut-cable validity: onsets and ends of T_j < 0
-            neg_1 = T_1 < 0.0
-            neg_2 = T_2 < 0.0
-            flip_1 = rec & (neg_1 != (I[_I_SL1, i] != 0))
-            flip_2 = rec & (neg_2 != (I[_I_SL2, i] != 0))
-            old_sl1 = I[_I_SL1, i]
-            I[_I_SL1, i] = (1 if neg_1 else 0) if flip_1 else old_sl1
-            old_sl2 = I[_I_SL2, i]
-            I[_I_SL2, i] = (1 if neg_2 else 0) if flip_2 else old_sl2
-            onset_1 = flip_1 & neg_1
-            onset_2 = flip_2 & neg_2
-            first = (I[_I_NNEG, i] == 0) & (onset_1 | onset_2)
-            old_firstneg = F[_F_FIRSTNEG, i]
-            F[_F_FIRSTNEG, i] = kdt if first else old_firstneg
-            I[_I_NNEG, i] += (1 if onset_1 else 0) + (1 if onset_2 else 0)
+            # taut-cable validity: onsets and ends of T_j < 0 (the one loop's events)
+            slack_1, flip_1, n_negative, first_negative = _cable_l(
+                rec, T_1, False, I[_I_SL1, i] != 0, I[_I_NNEG, i], I[_I_FIRSTNEG, i], k)
+            slack_2, flip_2, n_negative, first_negative = _cable_l(
+                rec, T_2, False, I[_I_SL2, i] != 0, n_negative, first_negative, k)
+            I[_I_SL1, i] = 1 if slack_1 else 0
+            I[_I_SL2, i] = 1 if slack_2 else 0
+            I[_I_NNEG, i] = n_negative
+            I[_I_FIRSTNEG, i] = first_negative
             I[_I_NEV, i] += (1 if flip_1 else 0) + (1 if flip_2 else 0)
             separation = _separation_l(x, pp)  # unconditionally: no branch in the loop
             code_a, index_a, value_a = _after_l(e, divergence_limit, min_separation, separation)
@@ -378,8 +373,9 @@ def _lanes_block(start, stop, x0, p_ctrl, p_plant, gains, n_steps, dt, xd, qd, s
         write_metrics(I[_I_NREC, i], F[_F_FIN:_F_FIN + 8, i], F[_F_EMAX:_F_EMAX + 8, i],
                       F[_F_ESUM:_F_ESUM + 8, i], F[_F_TMIN1, i], F[_F_TMIN2, i], F[_F_UPK1, i],
                       F[_F_UPK2, i], I[_I_LAST, i], I[_I_LASTTOL, i], dt, I[_I_FCODE, i],
-                      I[_I_FSTEP, i], I[_I_FINDEX, i], F[_F_FVALUE, i], F[_F_FIRSTNEG, i], status,
-                      I[_I_NNEG, i], I[_I_NEV, i], metrics[start + i], imetrics[start + i])
+                      I[_I_FSTEP, i], I[_I_FINDEX, i], F[_F_FVALUE, i],
+                      np.float64(I[_I_FIRSTNEG, i]) * dt, status, I[_I_NNEG, i], I[_I_NEV, i],
+                      metrics[start + i], imetrics[start + i])
 
 
 @njit(cache=True, nogil=True, parallel=True)

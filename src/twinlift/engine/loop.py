@@ -60,7 +60,12 @@ from twinlift.events import (
     STATUS_STOPPED,
     push_event,
 )
-from twinlift.guards import all_finite, fault_after_record, fault_before_record, is_slack
+from twinlift.guards import (
+    all_finite,
+    cable_state_update,
+    fault_after_record,
+    fault_before_record,
+)
 from twinlift.layout import CMD_SATURATED, INT_EULER, INT_REPLAY, V_ON
 
 __all__ = ["run_loop", "loop_for", "advance_for", "disturbance_rows", "run_rows", "Workspace"]
@@ -174,14 +179,14 @@ def limit_transitions(events, carry, n_events, k, ws):
 def cable_transition(events, carry, n_events, slot, k, j, T, tension_only):
     """Slack / taut (tension-only) or negative / positive tension events of cable j; returns
     the new event count (``carry[slot]`` holds the cable's state)."""
-    now = is_slack(T, tension_only)
-    if now == (carry[slot] != 0.0):
+    now, changed, n_negative, first_negative = cable_state_update(
+        True, T, tension_only, carry[slot] != 0.0, np.int64(carry[C_N_NEGATIVE]),
+        np.int64(carry[C_FIRST_NEGATIVE]), k)
+    if not changed:
         return n_events
     carry[slot] = 1.0 if now else 0.0
-    if now:
-        carry[C_N_NEGATIVE] += 1.0
-        if carry[C_FIRST_NEGATIVE] < 0.0:
-            carry[C_FIRST_NEGATIVE] = k
+    carry[C_N_NEGATIVE] = n_negative
+    carry[C_FIRST_NEGATIVE] = first_negative
     on_code = EV_CABLE_SLACK if tension_only else EV_TENSION_NEGATIVE
     off_code = EV_CABLE_TAUT if tension_only else EV_TENSION_RESTORED
     return push_event(events[0], events[1], events[2], events[3], n_events,
