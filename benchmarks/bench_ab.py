@@ -6,7 +6,9 @@ each round runs one fresh process per version, alternating, and each process rep
 of several timings of:
 
 * ``simulate(paper)`` (10,000 Euler steps), with ``rk4``, and ``paper-full`` for 5 s;
-* ``simulate_batch`` of 2,048 paper variants for 2 s (the structure-of-arrays Euler kernel).
+* ``simulate_batch`` of 2,048 paper variants for 2 s (the structure-of-arrays Euler kernel), on
+  all cores and on one thread (on a shared 2-core VM the two-thread time varies by ±30 % between
+  processes; the one-thread time is the kernel's).
 
 It prints, per path, the median over rounds of each version's best time and the median of the
 per-round ratios ``base / new`` (≥ 1: the new code is not slower). Interleaving spreads the
@@ -51,6 +53,8 @@ print(json.dumps({
     "simulate paper (rk4)": best(lambda: tl.simulate(paper, integrator="rk4", progress=False), 8),
     "simulate paper-full (5 s)": best(lambda: tl.simulate(full, duration=5.0, progress=False), 5),
     "simulate_batch 2048 x 1000": best(lambda: tl.simulate_batch(batch, 2048, progress=False), 3),
+    "simulate_batch, 1 thread": best(
+        lambda: tl.simulate_batch(batch, 2048, progress=False, threads=1), 3),
 }))
 """
 
