@@ -59,15 +59,21 @@ def read_table(group):
     return pd.DataFrame(data, index=pd.Index(group["index"][()], name="sample"))
 
 
-def write_sweep_file(path: Path, samples, metrics, attrs: dict) -> None:
-    """``sweep.h5``: the ``samples`` and ``metrics`` tables and the root attributes ``attrs``."""
+def write_tables(path: Path, tables: dict, attrs: dict | None = None) -> None:
+    """An HDF5 file of ``tables`` (group name -> DataFrame) and root attributes ``attrs``,
+    written under a temporary name and renamed (complete or absent)."""
     tmp = path.with_name(path.name + ".tmp")
     with h5py.File(tmp, "w") as f:
-        write_table(f.create_group("samples"), samples)
-        write_table(f.create_group("metrics"), metrics)
-        for key, value in attrs.items():
+        for name, table in tables.items():
+            write_table(f.create_group(name), table)
+        for key, value in (attrs or {}).items():
             f.attrs[key] = value
     os.replace(tmp, path)
+
+
+def write_sweep_file(path: Path, samples, metrics, attrs: dict) -> None:
+    """``sweep.h5``: the ``samples`` and ``metrics`` tables and the root attributes ``attrs``."""
+    write_tables(path, {"samples": samples, "metrics": metrics}, attrs)
 
 
 def read_sweep_file(path: str | Path):
@@ -86,10 +92,7 @@ def read_sweep_file(path: str | Path):
 
 def write_samples(path: Path, samples) -> None:
     """The samples file (``samples.h5``): one table, ``/samples``."""
-    tmp = path.with_suffix(".tmp")
-    with h5py.File(tmp, "w") as f:
-        write_table(f.create_group("samples"), samples)
-    os.replace(tmp, path)
+    write_tables(path, {"samples": samples})
 
 
 def read_samples(path: Path):
