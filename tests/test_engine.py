@@ -25,7 +25,7 @@ from twinlift.control import geometric
 from twinlift.engine import loop, plants
 from twinlift.engine.compile import compile_scenario, initial_full_state
 from twinlift.engine.plants import FULL, REDUCED, new_workspace
-from twinlift.engine.record import record_metrics, record_series, running_error, running_extremes
+from twinlift.engine.record import record, running_error, running_extremes
 from twinlift.events import (
     EV_CABLE_FORCE_SINGULAR,
     EV_DIVERGED,
@@ -90,21 +90,20 @@ def test_paper_full_runs_the_controller_once_per_sample(counted, integrator, per
         X = ws.X_next.copy()
 
 
-def test_each_plant_and_recorder_gets_its_own_compiled_copy():
-    copies = {loop.loop_for(p, r) for p in (REDUCED, FULL) for r in (record_series,
-                                                                      record_metrics)}
-    assert len(copies) == 4
+def test_each_plant_gets_one_compiled_copy_for_every_recorder():
+    copies = {loop.loop_for(p) for p in (REDUCED, FULL)}
+    assert len(copies) == 2
     names = {c.py_func.__qualname__ for c in copies}
-    assert "_run_loop__reduced__record_series" in names
-    assert "_run_loop__full__record_metrics" in names
-    assert loop.loop_for(REDUCED, record_series) is loop.loop_for(REDUCED, record_series)
+    assert names == {"_run_loop__reduced", "_run_loop__full"}
+    assert loop.loop_for(REDUCED) is loop.loop_for(REDUCED)
+    assert loop.loop_for(REDUCED).py_func.__globals__["recorder"] is record
 
 
 @pytest.mark.parametrize("plant", ["paper", "paper-full"])
 def test_every_built_in_law_runs_its_own_function_through_one_shared_plant(plant):
-    """The built-in laws share the plant's compiled loops (``Model.law`` picks the law inside
-    them): the three baselines get one plant, the paper's law its own, and the first command
-    of each run is exactly its law's output at the initial state."""
+    """The built-in laws share the plant's compiled loop (``Model.law`` picks the law inside
+    it, engine/laws.py): one plant for all four, and the first command of each run is exactly
+    its law's output at the initial state."""
     from twinlift.engine.controllers import law_of, plant_for
 
     chosen = {}
@@ -120,9 +119,8 @@ def test_every_built_in_law_runs_its_own_function_through_one_shared_plant(plant
         u_1, u_2, _, _ = law_of(kind)(compiled.model, x, compiled.xd[0], compiled.qd[0],
                                       np.zeros(8), False)
         np.testing.assert_array_equal(res.inputs[0], np.array([u_1, u_2]))
-    assert chosen["decoupled"] == chosen["lqr"] == chosen["cooperative"]
-    assert chosen["decoupled"].evaluate is chosen["cooperative"].evaluate  # one compiled copy
-    assert chosen["geometric"].evaluate is not chosen["lqr"].evaluate
+    assert len(set(chosen.values())) == 1
+    assert chosen["geometric"] is (REDUCED if plant == "paper" else FULL)
     wrong = compile_scenario(tl.Scenario.preset(plant), warn=False).model  # the paper's law
     with pytest.raises(ValueError, match="law code"):
         plant_for(wrong, "lqr")
@@ -130,7 +128,7 @@ def test_every_built_in_law_runs_its_own_function_through_one_shared_plant(plant
 
 def test_the_reduced_run_compiles_no_elastic_or_attitude_code():
     """The paper's run binds the reduced plant only: its loop's globals name no full part."""
-    reduced = loop.loop_for(REDUCED, record_series).py_func.__globals__
+    reduced = loop.loop_for(REDUCED).py_func.__globals__
     assert reduced["plant_evaluate"] is plants.reduced_evaluate
     assert reduced["plant_advance"].py_func.__globals__["plant_slope"] is plants.reduced_slope
 

@@ -202,15 +202,18 @@ class Command:
 
 
 def _kernel_for(kind: str):
-    """:func:`_control_rows` with the control law ``kind`` (the engine's ``full_commands``
-    copy for that law, :func:`twinlift.engine.controllers.plant_for`)."""
-    if kind == "geometric":
+    """:func:`_control_rows`, which flies every built-in law (``Model.law``,
+    :mod:`twinlift.engine.laws`); for a law registered in ``engine.controllers.CONTROLLERS``
+    under another name, a copy with that law bound in the engine's ``full_commands``."""
+    from twinlift.engine.controllers import bound_law
+
+    bound = bound_law(kind)
+    if bound is None:
         return _control_rows
     from twinlift.engine import plants
-    from twinlift.engine.controllers import bound_law
     from twinlift.engine.specialise import bound_copy
 
-    suffix, law = bound_law(kind)
+    suffix, law = bound
     commands = bound_copy(plants.full_commands.py_func, suffix, plants.PART, controller_law=law)
     return bound_copy(_control_rows.py_func, suffix, full_commands=commands)
 

@@ -81,6 +81,7 @@ from twinlift.batch.run import (
     lanes_apply,
     numba_threads,
     plant_initial_states,
+    prepare_kernel,
     run_arrays,
     simulate_batch,
 )
@@ -118,6 +119,7 @@ __all__ = [
     "M_THRUST_PEAK", "M_TOLERANCE_TIME", "BatchArrays", "BatchProblem", "BatchTraces",
     "arrays_from_samples", "cable_rows", "collect_traces", "direct_arrays",
     "initial_states_from_samples", "lane_version", "lanes_apply", "metrics_table",
-    "numba_threads", "plant_initial_states", "project_states", "random_disturbance_samples",
-    "run_arrays", "sample_scenario", "settling_time", "simulate_batch",
+    "numba_threads", "plant_initial_states", "prepare_kernel", "project_states",
+    "random_disturbance_samples", "run_arrays", "sample_scenario", "settling_time",
+    "simulate_batch",
 ]

@@ -10,16 +10,18 @@ import numpy as np
 
 from twinlift.batch.inputs import BatchArrays, BatchProblem, arrays_from_samples, direct_arrays
 from twinlift.batch.table import collect_traces, metrics_table
+from twinlift.engine import notice
 from twinlift.engine.compile import (
     initial_full_state,
     project_initial_state,
 )
 from twinlift.engine.controllers import plant_for, uses_reduced_plant
+from twinlift.engine.driver import progress_bar
 from twinlift.engine.lanes import (
     lanes_kernel_parallel,
     lanes_kernel_serial,
 )
-from twinlift.engine.loop import run_rows
+from twinlift.engine.loop import rows_call
 from twinlift.engine.plants import REDUCED
 
 # metric slots of the (N, METRIC_SIZE) and (N, IMETRIC_SIZE) outputs (engine/record.py)
@@ -77,6 +79,59 @@ def lanes_apply(problem: BatchProblem, arrays: BatchArrays | None = None) -> boo
             and problem.ff_mode == FF_EXACT and not problem.random_channel.any())
 
 
+def _outputs(problem: BatchProblem, n: int, trace_rows: list[int], trace_every: int):
+    """The kernel's output arrays for ``n`` rows: metrics, imetrics, trace slots, traces."""
+    metrics = np.empty((n, METRIC_SIZE))
+    imetrics = np.zeros((n, IMETRIC_SIZE), dtype=np.int64)
+    trace_slot = np.full(n, -1, dtype=np.int64)
+    n_rec = problem.n_steps // trace_every + 1 if trace_rows else 1
+    k = max(1, len(trace_rows))
+    traces = (np.full((k, n_rec, STATE_SIZE), np.nan), np.full((k, n_rec, ERROR_SIZE), np.nan),
+              np.full((k, n_rec, 2), np.nan), np.full((k, n_rec, 2), np.nan))
+    for slot, row in enumerate(trace_rows):
+        trace_slot[row] = slot
+    return metrics, imetrics, trace_slot, traces
+
+
+def _kernel_call(problem: BatchProblem, arrays: BatchArrays, lanes: bool, parallel: bool,
+                 outputs: tuple, trace_every: int):
+    """``(kernel, args)``: the compiled kernel that runs ``arrays`` and its arguments."""
+    metrics, imetrics, trace_slot, traces = outputs
+    if lanes:
+        kernel = lanes_kernel_parallel if parallel else lanes_kernel_serial
+        return kernel, (arrays.x0, arrays.p_ctrl, arrays.p_plant, arrays.gains, problem.n_steps,
+                        problem.dt, problem.xd, problem.qd, problem.shared_dist, problem.ff_mode,
+                        problem.min_cable_force, problem.divergence_limit,
+                        problem.min_separation, problem.settle_fraction, problem.tolerance,
+                        metrics, imetrics)
+    model0 = batch_model(problem, arrays)
+    plant = plant_for(model0, problem.compiled.controller)
+    sig0 = Signals(problem.xd, problem.qd, problem.shared_dist, problem.ref_stride,
+                   problem.random_channel, problem.hold, problem.nominal_bound,
+                   problem.channel_seed, np.int64(0))
+    return rows_call(plant, model0, problem.compiled.options, sig0,
+                     plant_initial_states(problem, arrays), arrays.p_plant, arrays.p_ctrl,
+                     arrays.gains, cable_rows(problem, arrays), arrays.vehicle,
+                     arrays.sample_seed, np.ascontiguousarray(arrays.bound, dtype=float),
+                     problem.settle_fraction, problem.tolerance, trace_slot, int(trace_every),
+                     traces, metrics, imetrics, parallel=parallel)
+
+
+def prepare_kernel(problem: BatchProblem, arrays: BatchArrays, *, parallel: bool = True,
+                   progress: bool | None = None) -> float:
+    """Compile (or load from the cache) the kernel :func:`run_arrays` runs ``arrays`` with,
+    without running it, saying so when it compiles (:mod:`twinlift.engine.notice`); returns
+    the seconds spent compiling. A rate computed after it counts no compile."""
+    if not len(arrays):
+        return 0.0
+    one = arrays.rows(0, 1)
+    lanes = lanes_apply(problem, one)
+    kernel, args = _kernel_call(problem, one, lanes, parallel, _outputs(problem, 1, [], 1), 1)
+    plant = plant_for(batch_model(problem, one), problem.compiled.controller)
+    name = "the batch kernel" if lanes else f"the batch kernels of the {plant.name} plant"
+    return notice.prepare([(kernel, args)], progress, name, notice.ESTIMATES["batch"])
+
+
 def run_arrays(problem: BatchProblem, arrays: BatchArrays, *, parallel: bool = True,
                trace_rows: Sequence[int] = (), trace_every: int = 1, lanes: bool | None = None):
     """Run the kernel on ``arrays``; returns ``(metrics (N, 33), imetrics (N, 6), traces)``.
@@ -84,30 +139,17 @@ def run_arrays(problem: BatchProblem, arrays: BatchArrays, *, parallel: bool = T
     ``lanes``: force (True) or forbid (False) the structure-of-arrays Euler kernel; by default
     it runs whenever :func:`lanes_apply`. Both give the same bits.
     """
-    n = len(arrays)
-    metrics = np.empty((n, METRIC_SIZE))
-    imetrics = np.zeros((n, IMETRIC_SIZE), dtype=np.int64)
-    trace_slot = np.full(n, -1, dtype=np.int64)
     trace_rows = [int(r) for r in trace_rows]
-    n_rec = problem.n_steps // trace_every + 1 if trace_rows else 1
-    k = max(1, len(trace_rows))
-    tr_state = np.full((k, n_rec, STATE_SIZE), np.nan)
-    tr_err = np.full((k, n_rec, ERROR_SIZE), np.nan)
-    tr_tension = np.full((k, n_rec, 2), np.nan)
-    tr_thrust = np.full((k, n_rec, 2), np.nan)
-    for slot, row in enumerate(trace_rows):
-        trace_slot[row] = slot
+    outputs = _outputs(problem, len(arrays), trace_rows, trace_every)
+    metrics, imetrics, _, traces = outputs
     if lanes is None:
         lanes = lanes_apply(problem, arrays)
     elif lanes and not lanes_apply(problem, arrays):
         raise ScenarioError("the lane kernel runs the reduced plant with explicit Euler, without "
                             "per-sample random disturbances or vehicles only", field="lanes")
+    kernel, args = _kernel_call(problem, arrays, lanes, parallel, outputs, trace_every)
+    kernel(*args)
     if lanes:
-        lane_kernel = lanes_kernel_parallel if parallel else lanes_kernel_serial
-        lane_kernel(arrays.x0, arrays.p_ctrl, arrays.p_plant, arrays.gains, problem.n_steps,
-                    problem.dt, problem.xd, problem.qd, problem.shared_dist, problem.ff_mode,
-                    problem.min_cable_force, problem.divergence_limit, problem.min_separation,
-                    problem.settle_fraction, problem.tolerance, metrics, imetrics)
         if not trace_rows:
             return metrics, imetrics, None
         # traced rows again through the AoS kernel (the same metrics, bit for bit)
@@ -118,18 +160,7 @@ def run_arrays(problem: BatchProblem, arrays: BatchArrays, *, parallel: bool = T
         metrics[rows] = m
         imetrics[rows] = im
         return metrics, imetrics, traces
-    model0 = batch_model(problem, arrays)
-    plant = plant_for(model0, problem.compiled.controller)
-    sig0 = Signals(problem.xd, problem.qd, problem.shared_dist, problem.ref_stride,
-                   problem.random_channel, problem.hold, problem.nominal_bound,
-                   problem.channel_seed, np.int64(0))
-    run_rows(plant, model0, problem.compiled.options, sig0, plant_initial_states(problem, arrays),
-             arrays.p_plant, arrays.p_ctrl, arrays.gains, cable_rows(problem, arrays),
-             arrays.vehicle, arrays.sample_seed, np.ascontiguousarray(arrays.bound, dtype=float),
-             problem.settle_fraction, problem.tolerance, trace_slot, int(trace_every),
-             (tr_state, tr_err, tr_tension, tr_thrust), metrics, imetrics, parallel=parallel)
-    traces = (tr_state, tr_err, tr_tension, tr_thrust) if trace_rows else None
-    return metrics, imetrics, traces
+    return metrics, imetrics, (traces if trace_rows else None)
 
 
 def plant_initial_states(problem: BatchProblem, arrays: BatchArrays) -> np.ndarray:
@@ -249,12 +280,11 @@ def simulate_batch(scenario, samples=None, *, seed: int | None = None, spec=None
     metrics = np.empty((n, METRIC_SIZE))
     imetrics = np.empty((n, IMETRIC_SIZE), dtype=np.int64)
     trace_blocks = []
+    prepare_kernel(problem, arrays, progress=progress)  # says so when it compiles
     bar = None
     if progress or (progress is None and n > block):
-        from tqdm.auto import tqdm
-
-        bar = tqdm(total=n, unit="scenario", desc=getattr(scenario, "name", "batch"),
-                   leave=False)
+        bar = progress_bar(progress, total=n, unit="scenario",
+                           desc=getattr(scenario, "name", "batch"), leave=False)
     try:
         with numba_threads(threads):
             for start in range(0, n, block):

@@ -79,8 +79,10 @@ def _print_summary(summary: dict, out: Path, quiet: bool) -> None:
               f"{w['final_error_magnitude'] if w['final_error_magnitude'] is not None else 'n/a'})"
               f" -> {w['rerun']}" + ("" if w["reproducible_with_run"] else "  [see notes]"))
     if summary.get("scenario_steps_per_s"):
+        compiled = (f" (after {summary['compile_s']:.1f} s of compiling, not counted)"
+                    if summary.get("compile_s") else "")
         print(f"{summary['elapsed_s']:.1f} s, {summary['scenario_steps_per_s']:.3g} "
-              f"scenario-steps/s")
+              f"scenario-steps/s{compiled}")
     print(f"sweep.h5, sweep.json, worst/ and figures in {out}/")
 
 

@@ -4,7 +4,8 @@ For small cable ε the elastic model is stiff: its fast modes decay at rates ~ c
 an explicit method needs ``dt`` proportional to ε. ``solve_ivp`` with ``Radau`` (implicit,
 order 5, L-stable) or ``LSODA`` (switches between Adams and BDF) steps over the boundary layer
 with steps set by accuracy instead. The right-hand side is the compiled closed loop
-(:func:`twinlift.engine.plants.closed_loop_derivative`); the reference is evaluated at each
+(:func:`twinlift.engine.plants.closed_loop_derivative`) with the scenario's control law
+(``Model.law``, :mod:`twinlift.engine.laws`); the reference is evaluated at each
 requested time. The samples on the time grid then go through the one loop in replay mode: the
 same evaluate, guards and recorder as the fixed-step methods. The attitude layer is not
 supported here: its desired rates come from backward differences of samples, which an adaptive
@@ -23,6 +24,7 @@ from scipy.integrate import solve_ivp
 
 from twinlift.engine import driver
 from twinlift.engine.compile import initial_full_state
+from twinlift.engine.controllers import bound_law
 from twinlift.engine.plants import closed_loop_derivative, full_retract, new_workspace
 from twinlift.engine.series import run_series
 from twinlift.errors import ScenarioError
@@ -48,6 +50,11 @@ def simulate_stiff(sc, prep, progress=None):
                             "integrators do not support the attitude layer (its desired rates "
                             "come from backward differences of samples); use rk4",
                             field="solver.integrator")
+    if bound_law(prep.controller) is not None:
+        raise ScenarioError(f"controller.kind = {prep.controller!r}: the adaptive integrators "
+                            "fly the built-in laws only (a registered law runs in compiled "
+                            "copies of the fixed-step loops); use rk4",
+                            field="controller.kind")
     solver = sc.solver
     model, opts = prep.model, prep.options
     ws = new_workspace(FULL_SIZE, np.zeros((0, FULL_SIZE)))

@@ -9,13 +9,12 @@ Its parameters are ``model.p_ctrl`` (what the controller believes), ``model.gain
 ``model.ctrl`` (the law's own data, e.g. a gain matrix), which :func:`controller_data` builds
 from the scenario once.
 
-The plants (:mod:`twinlift.engine.plants`) call the law by the global name ``controller_law``;
-:func:`plant_for` returns the plant with another law bound in compiled copies
-(:mod:`twinlift.engine.specialise`), so every runner — ``simulate``, batches, sweeps — runs every
-law through the same loop. The three baselines share one set of copies
-(:func:`baseline_control` branches on ``Model.law``); a law added to :data:`CONTROLLERS` gets
-its own. The law is bound in each plant function that calls it, so a call of the law belongs
-in those functions, not in a helper they share (a helper would keep the default law).
+The built-in laws (``layout.CONTROLLER_KINDS``) run through one compiled copy of each plant's
+loop: the plants call :func:`twinlift.engine.laws.control_law`, which branches on ``Model.law``.
+A law registered in :data:`CONTROLLERS` under another name (an extension point; the tests
+register two) gets compiled copies of the plant with that law bound as ``controller_law``
+(:mod:`twinlift.engine.specialise`); a call of the law belongs in the plant functions that bind
+it, not in a helper they share (a helper would keep the default law).
 """
 
 from __future__ import annotations
@@ -23,7 +22,6 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
-from numba import njit
 
 from twinlift.control.cooperative import cooperative_control
 from twinlift.control.decoupled import decoupled_control
@@ -32,14 +30,7 @@ from twinlift.control.lqr import lqr_control, lqr_data
 from twinlift.engine import plants
 from twinlift.engine.specialise import bound_copy
 from twinlift.engine.structs import PART, Plant
-from twinlift.layout import (
-    CONTROLLER_KINDS,
-    LAW_CODES,
-    LAW_DECOUPLED,
-    LAW_LQR,
-    MODEL_REDUCED,
-    V_ON,
-)
+from twinlift.layout import CONTROLLER_KINDS, LAW_CODES, MODEL_REDUCED, V_ON
 from twinlift.models.reduced import reduced_rhs
 
 #: kind -> (compiled law, data builder ``scenario -> 1-D array`` or None for no data)
@@ -52,34 +43,13 @@ CONTROLLERS: dict[str, tuple[Callable, Callable | None]] = {
 assert set(CONTROLLERS) == set(CONTROLLER_KINDS), "layout.CONTROLLER_KINDS and CONTROLLERS"
 
 
-@njit(**PART)
-def baseline_control(model, x, xd, qd, err, with_errors):
-    """The baseline law of ``model.law`` (decoupled, LQR or cooperative): the three share one
-    compiled copy of each loop (a copy per law would compile the whole loop again, ~10-30 s
-    each); the paper's law keeps its own copies, without this branch."""
-    # bool(): the call sites pass literal True/False or a bool, and Numba would compile the
-    # laws that are calls once for each of the three types
-    if model.law == LAW_DECOUPLED:
-        return decoupled_control(model, x, xd, qd, err, bool(with_errors))
-    if model.law == LAW_LQR:
-        return lqr_control(model, x, xd, qd, err, bool(with_errors))
-    return cooperative_control(model, x, xd, qd, err, with_errors)
-
-
-#: the laws :func:`baseline_control` runs (a law registered later in CONTROLLERS gets copies of
-#: its own)
-BASELINES = frozenset(("decoupled", "lqr", "cooperative"))
-# a kind added to CONTROLLER_KINDS needs a branch of baseline_control (its last branch is the
-# cooperative law) or copies of its own
-assert BASELINES | {"geometric"} == set(CONTROLLER_KINDS), "BASELINES and CONTROLLER_KINDS"
-
-
-def bound_law(kind: str) -> tuple[str, Callable]:
-    """``(suffix, law)``: the name of the compiled copies that run ``kind`` and the function
-    they bind as ``controller_law``."""
-    if kind in BASELINES:
-        return "baseline", baseline_control
-    return kind, CONTROLLERS[kind][0]
+def bound_law(kind: str) -> tuple[str, Callable] | None:
+    """``None`` for a built-in law (the plants' run-time switch flies it); for a law registered
+    in :data:`CONTROLLERS` under another name, ``(suffix, law)``: the name of the compiled
+    copies that run it and the function they bind as ``controller_law``."""
+    if kind in LAW_CODES:
+        return None
+    return kind.replace("-", "_"), CONTROLLERS[kind][0]
 
 
 def controller_data(scenario) -> np.ndarray:
@@ -99,19 +69,21 @@ def uses_reduced_plant(model) -> bool:
 
 def plant_for(model, kind: str = "geometric", *, full: bool = False) -> Plant:
     """The plant that runs ``model`` with the control law ``kind`` (see
-    :func:`uses_reduced_plant`); ``full``: the 48-slot plant in any case (the adaptive path)."""
+    :func:`uses_reduced_plant`); ``full``: the 48-slot plant in any case (the adaptive path).
+
+    A built-in ``kind`` must be the model's own law (``Model.law``): the plant flies the law the
+    model names."""
     reduced = uses_reduced_plant(model) and not full
     vehicle = bool(model.vehicle[V_ON] != 0.0)
-    if kind == "geometric":
-        if reduced:
-            return plants.REDUCED_VEHICLE if vehicle else plants.REDUCED
-        return plants.FULL
-    if kind in BASELINES and model.law != LAW_CODES[kind]:
-        raise ValueError(f"controller {kind!r}: the model's law code is {model.law}, "
-                         f"not {LAW_CODES[kind]}")
-    suffix, law = bound_law(kind)
+    base = (plants.REDUCED_VEHICLE if vehicle else plants.REDUCED) if reduced else plants.FULL
+    bound = bound_law(kind)
+    if bound is None:
+        if model.law != LAW_CODES[kind]:
+            raise ValueError(f"controller {kind!r}: the model's law code is {model.law}, "
+                             f"not {LAW_CODES[kind]}")
+        return base
+    suffix, law = bound
     if reduced:
-        base = plants.REDUCED_VEHICLE if vehicle else plants.REDUCED
         return Plant(f"{base.name}_{suffix}",
                      bound_copy(base.evaluate.py_func, suffix, PART, controller_law=law),
                      bound_copy(base.slope.py_func, suffix, PART, controller_law=law),

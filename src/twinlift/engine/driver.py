@@ -18,6 +18,18 @@ CHUNK = 4096
 PROGRESS_AFTER = 2.0
 
 
+def progress_bar(progress: bool | None, **options):
+    """A tqdm bar, or None: with ``progress`` None ("auto") only on a terminal, so that a log
+    holds no carriage-return fragments; ``options`` go to tqdm."""
+    import sys
+
+    if progress is None and not getattr(sys.stderr, "isatty", lambda: False)():
+        return None
+    from tqdm.auto import tqdm
+
+    return tqdm(**options)
+
+
 def run_in_chunks(run_chunk, n_samples_total: int, progress: bool | None, label: str):
     """Call ``run_chunk(k0, k1)`` over consecutive chunks; a progress bar; Ctrl-C keeps the rest.
 
@@ -39,11 +51,9 @@ def run_in_chunks(run_chunk, n_samples_total: int, progress: bool | None, label:
                 elapsed = time.perf_counter() - started
                 expected = elapsed * n_samples_total / max(k, 1)
                 if progress or expected > PROGRESS_AFTER:
-                    from tqdm.auto import tqdm
-
-                    bar = tqdm(total=n_samples_total, initial=k, desc=label, unit="step",
-                               leave=False)
-            elif bar is not None:
+                    bar = progress_bar(progress, total=n_samples_total, initial=k, desc=label,
+                                       unit="step", leave=False)
+            if bar is not None:
                 bar.update(k - bar.n)
     except KeyboardInterrupt:
         status = STATUS_INTERRUPTED

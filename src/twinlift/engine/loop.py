@@ -13,9 +13,10 @@ One step is ``plant.evaluate → guards → recorder → plant.advance``::
 
 The plant (:mod:`twinlift.engine.plants`) and the recorder (:mod:`twinlift.engine.record`) are
 module-level compiled functions that the loop calls by global name; :func:`loop_for` compiles
-one copy of the loop per plant and recorder with those names bound
-(:mod:`twinlift.engine.specialise`), each cached on disk, and nothing of the elastic or attitude
-code enters the paper's reduced run.
+one copy of the loop per plant with those names bound (:mod:`twinlift.engine.specialise`), each
+cached on disk, and nothing of the elastic or attitude code enters the paper's reduced run. The
+recorder (series or running metrics) and the control law are data of the call (the recording's
+mode, ``Model.law``), not copies.
 A run is one call over ``[0, n_steps + 1)`` or several consecutive chunks (progress bar,
 Ctrl-C): the state, the workspace and the ``carry`` go from one chunk to the next, and the
 results are the same bits.
@@ -43,8 +44,9 @@ from twinlift.engine.record import (
     C_SLACK_2,
     CARRY_SIZE,
     finish_metrics,
+    metrics_recording,
     new_accumulator,
-    record_metrics,
+    record,
 )
 from twinlift.engine.specialise import bound_copy
 from twinlift.engine.structs import Model, Signals, Workspace
@@ -68,9 +70,10 @@ from twinlift.guards import (
 )
 from twinlift.layout import CMD_SATURATED, INT_EULER, INT_REPLAY, V_ON
 
-__all__ = ["run_loop", "loop_for", "advance_for", "disturbance_rows", "run_rows", "Workspace"]
+__all__ = ["run_loop", "loop_for", "advance_for", "disturbance_rows", "run_rows", "rows_call",
+           "Workspace"]
 
-# the parts the loop calls by name: bound per plant and recorder in each compiled copy
+# the parts the loop calls by name: bound per plant in each compiled copy
 # (loop_for, advance_for, _rows_kernel); the source functions below are never compiled unbound
 plant_evaluate = plant_slope = plant_retract = plant_separation = plant_advance = None
 recorder = metrics_loop = row_kernel = None
@@ -274,9 +277,12 @@ def _row(model0, opts, sig0, i, X0, p_plant, p_ctrl, gains, cable, vehicle, samp
     every = trace_every if slot >= 0 else 0
     s = slot if slot >= 0 else 0
     acc = new_accumulator()
-    out = (acc, settle_fraction, tolerance, every, tr_state[s], tr_err[s], tr_tension[s],
-           tr_thrust[s])
-    _, status = metrics_loop(model, opts, sig, X, 0, opts.n_steps + 1, ws, out, carry, events)
+    out = metrics_recording(acc, settle_fraction, tolerance, np.int64(every), tr_state[s],
+                            tr_err[s], tr_tension[s], tr_thrust[s])
+    # int64 arguments, not the literal 0: the loop has the signature of a single run's call
+    # (one compiled copy serves both; tests/test_compiled_copies.py)
+    _, status = metrics_loop(model, opts, sig, X, np.int64(0), np.int64(opts.n_steps + 1), ws,
+                             out, carry, events)
     finish_metrics(acc, carry, opts.dt, status, metrics[i], imetrics[i])
 
 
@@ -319,31 +325,43 @@ def advance_for(plant):
                       plant_retract=plant.retract)
 
 
-def loop_for(plant, record):
-    """The compiled loop of ``plant`` with the recorder ``record`` (a compiled function of
-    :mod:`twinlift.engine.record`)."""
-    name = record.py_func.__name__
-    return bound_copy(_run_loop, f"{plant.name}__{name}", LOOP, plant_evaluate=plant.evaluate,
+def loop_for(plant):
+    """The compiled loop of ``plant``: one copy serves every recorder
+    (:func:`twinlift.engine.record.record` reads the recording's mode) and every built-in law
+    (:mod:`twinlift.engine.laws`)."""
+    return bound_copy(_run_loop, plant.name, LOOP, plant_evaluate=plant.evaluate,
                       plant_separation=plant.separation, plant_advance=advance_for(plant),
                       recorder=record)
 
 
-def run_loop(plant, record, model, opts, sig, X, k_start, k_stop, ws, out, carry, events):
-    """Record samples ``k_start .. k_stop−1`` of ``plant`` with ``record``, stepping ``X`` in
+def run_loop(plant, model, opts, sig, X, k_start, k_stop, ws, out, carry, events):
+    """Record samples ``k_start .. k_stop−1`` of ``plant`` into the recording ``out``
+    (:func:`twinlift.engine.record.series_recording`, ``metrics_recording``), stepping ``X`` in
     place (see the module). ``carry`` (CARRY_SIZE,) in/out: slack flags, event counts, the
     fatal event, samples recorded; ``events`` = (codes, steps, indices, values) buffers
     (:func:`push_event`; a single slot keeps just the fatal event). Returns
     ``(k_next, status)``: samples ``[:k_next]`` are recorded and finite; status is
     ``STATUS_STOPPED`` after a fatal event."""
-    return loop_for(plant, record)(model, opts, sig, X, k_start, k_stop, ws, out, carry, events)
+    return loop_for(plant)(model, opts, sig, X, k_start, k_stop, ws, out, carry, events)
 
 
 def _rows_kernel(plant, parallel):
-    row = bound_copy(_row, plant.name, metrics_loop=loop_for(plant, record_metrics))
+    row = bound_copy(_row, plant.name, metrics_loop=loop_for(plant))
     if parallel:
         return bound_copy(_rows_parallel, plant.name,
                           {"cache": True, "nogil": True, "parallel": True}, row_kernel=row)
     return bound_copy(_rows_serial, plant.name, row_kernel=row)
+
+
+def rows_call(plant, model0, opts, sig0, X0, p_plant, p_ctrl, gains, cable, vehicle,
+              sample_seed, bound, settle_fraction, tolerance, trace_slot, trace_every, traces,
+              metrics, imetrics, *, parallel=True):
+    """``(kernel, args)``: the compiled rows kernel of :func:`run_rows` and the arguments it
+    is called with (``twinlift.engine.notice.prepare`` compiles it for them first)."""
+    return _rows_kernel(plant, parallel), (
+        model0, opts, sig0, X0, p_plant, p_ctrl, gains, cable, vehicle, sample_seed, bound,
+        float(settle_fraction), float(tolerance), trace_slot, int(trace_every), *traces,
+        metrics, imetrics)
 
 
 def run_rows(plant, model0, opts, sig0, X0, p_plant, p_ctrl, gains, cable, vehicle, sample_seed,
@@ -358,7 +376,7 @@ def run_rows(plant, model0, opts, sig0, X0, p_plant, p_ctrl, gains, cable, vehic
     rest of ``model0`` and ``sig0`` is shared (``model0`` decides the plant: a vehicle row
     needs ``model0.vehicle[V_ON] = 1``). Each row is computed by one thread from its own
     inputs, so the bits do not depend on the threads."""
-    kernel = _rows_kernel(plant, parallel)
-    kernel(model0, opts, sig0, X0, p_plant, p_ctrl, gains, cable, vehicle, sample_seed, bound,
-           float(settle_fraction), float(tolerance), trace_slot,
-           int(trace_every), *traces, metrics, imetrics)
+    kernel, args = rows_call(plant, model0, opts, sig0, X0, p_plant, p_ctrl, gains, cable,
+                             vehicle, sample_seed, bound, settle_fraction, tolerance, trace_slot,
+                             trace_every, traces, metrics, imetrics, parallel=parallel)
+    kernel(*args)

@@ -39,8 +39,8 @@ from twinlift.control.attitude import (
     desired_attitude,
     desired_rates_backward,
 )
-from twinlift.control.geometric import geometric_control
 from twinlift.engine.estimator import EST_SIZE, estimate
+from twinlift.engine.laws import control_law
 from twinlift.engine.sensors import measure_attitude, measure_with_noise
 from twinlift.engine.structs import OUTLINED, PART, Options, Plant, Sample, Workspace
 from twinlift.engine.vehicle import (
@@ -116,8 +116,9 @@ from twinlift.models.reduced import (
     solve_tensions_disturbed,
 )
 
-#: the control law the plants call (``twinlift.engine.controllers`` binds others in copies)
-controller_law = geometric_control
+#: the control law the plants call: the built-in laws, chosen by ``Model.law`` at run time
+#: (``twinlift.engine.controllers`` binds a law registered under another name in copies)
+controller_law = control_law
 
 
 @njit(cache=True, nogil=True)

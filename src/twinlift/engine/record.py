@@ -1,12 +1,20 @@
-"""What a run keeps: recorders the one loop calls at every recorded sample.
+"""What a run keeps: the recorder the one loop calls at every recorded sample.
 
-A recorder is a module-level compiled function ``record(out, k, model, X, sample, ws)``;
-:func:`twinlift.engine.loop.run_loop` takes it as an argument (as diffrax's ``SaveAt(fn=…)``):
+What a run keeps is data, not code (as diffrax's ``SaveAt``): the loop's ``out`` argument is a
+*recording* ``(mode, series, metrics)`` and :func:`record` writes sample k into the part
+``mode`` names, so one compiled loop per plant serves single runs and batches:
 
-* :func:`record_series` — every sample into time-series arrays (:func:`twinlift.simulate`);
-* :func:`record_metrics` — running metrics with memory independent of the number of steps,
-  and optionally every ``trace_every``-th sample (:func:`twinlift.simulate_batch`);
-  :func:`finish_metrics` turns them and the loop's carry into one row of the metrics table.
+* ``REC_SERIES`` — :func:`record_series`: every sample into time-series arrays
+  (:func:`twinlift.simulate`; :func:`series_recording`);
+* ``REC_METRICS`` — :func:`record_metrics`: running metrics with memory independent of the
+  number of steps, and optionally every ``trace_every``-th sample
+  (:func:`twinlift.simulate_batch`; :func:`metrics_recording`); :func:`finish_metrics` turns
+  them and the loop's carry into one row of the metrics table.
+
+The part a recording does not use holds arrays with no rows (:func:`no_series`,
+:func:`no_metrics`), so both modes have one Numba type. A loop copy per recorder compiled the
+whole loop twice; with one copy ``paper-full``'s series-then-batch cold compile went from 101 to
+69 s (issue 25), and the branch per sample is not measurable.
 """
 
 from __future__ import annotations
@@ -211,6 +219,52 @@ def record_metrics(out, k, model, X, sample, ws):
         tr_tension[row, 1] = T_2
         tr_thrust[row, 0] = thrust_1
         tr_thrust[row, 1] = thrust_2
+
+
+# --- the recording: which of the two recorders a loop runs, with the arrays of both ----------
+REC_SERIES = 0
+REC_METRICS = 1
+
+
+@njit(cache=True, nogil=True)
+def no_series():
+    """The series part of a recording that keeps none (every array with zero rows)."""
+    return (np.empty((0, STATE_SIZE)), np.empty((0, STATE_SIZE)), np.empty((0, 2, 3)),
+            np.empty((0, 2, 3)), np.empty((0, 2)), np.empty((0, ERROR_SIZE)),
+            np.empty((0, 2, 2)), np.empty((0, 2, 3, 3)), np.empty((0, 2, 3)),
+            np.empty((0, 2, 2)), np.empty((0, 2)), np.empty((0, 2, 4)))
+
+
+@njit(cache=True, nogil=True)
+def no_metrics():
+    """The metrics part of a recording that keeps none (no accumulator, no traces)."""
+    return (np.empty(0), 0.0, 0.0, np.int64(0), np.empty((0, STATE_SIZE)),
+            np.empty((0, ERROR_SIZE)), np.empty((0, 2)), np.empty((0, 2)))
+
+
+def series_recording(series: tuple) -> tuple:
+    """The recording of a single run: the series arrays of :func:`record_series`."""
+    return (np.int64(REC_SERIES), series, no_metrics())
+
+
+@njit(cache=True, nogil=True)
+def metrics_recording(acc, settle_fraction, tolerance, trace_every, tr_state, tr_err,
+                      tr_tension, tr_thrust):
+    """The recording of a batch row: the running metrics of :func:`record_metrics`."""
+    # np.int64: a bare global would be typed as a literal, another signature of the loop
+    return (np.int64(REC_METRICS), no_series(),
+            (acc, settle_fraction, tolerance, trace_every, tr_state, tr_err, tr_tension,
+             tr_thrust))
+
+
+@njit(cache=True, nogil=True, inline="always")
+def record(out, k, model, X, sample, ws):
+    """Sample k into the recording ``out`` = (mode, series, metrics): :func:`record_series`
+    or :func:`record_metrics` on the part ``mode`` names."""
+    if out[0] == REC_SERIES:
+        record_series(out[1], k, model, X, sample, ws)
+    else:
+        record_metrics(out[2], k, model, X, sample, ws)
 
 
 # --- one row of the metrics table: float slots (METRIC_SIZE,) and integer slots (IMETRIC_SIZE,)

@@ -11,12 +11,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from twinlift.engine import driver
+from twinlift.engine import driver, notice
 from twinlift.engine.compile import Compiled, initial_full_state
 from twinlift.engine.controllers import plant_for, uses_reduced_plant
-from twinlift.engine.loop import run_loop
+from twinlift.engine.loop import loop_for
 from twinlift.engine.plants import new_workspace, queue_length
-from twinlift.engine.record import C_N_EVENTS, new_carry, record_series
+from twinlift.engine.record import C_N_EVENTS, new_carry, series_recording
 from twinlift.events import STATUS_NAMES, decode_events, new_event_arrays
 from twinlift.layout import ERROR_SIZE, INT_REPLAY, MODEL_ELASTIC, STATE_SIZE, V_ON, V_ROTOR_ON
 from twinlift.result import Result
@@ -75,12 +75,19 @@ def run_series(sc, prep: Compiled, progress: bool | None, *,
         opts = opts._replace(method=INT_REPLAY, n_steps=max(n - 1, 0))
         ws = new_workspace(X.size, given)
     out = series_arrays(model, n)
+    recording = series_recording(out)
     carry = new_carry()
     events = new_event_arrays()
 
+    kernel = loop_for(plant)
+    # compile (or load) before the run: a cold compile says so, and takes no part in the
+    # progress bar's estimate
+    notice.prepare([(kernel, (model, opts, sig, X, 0, 0, ws, recording, carry, events))],
+                   progress, f"the simulation kernels of the {plant.name} plant",
+                   notice.ESTIMATES.get(plant.name, notice.ESTIMATES["full"]))
+
     def run_chunk(k_start, k_stop):
-        return run_loop(plant, record_series, model, opts, sig, X, k_start, k_stop, ws, out,
-                        carry, events)
+        return kernel(model, opts, sig, X, k_start, k_stop, ws, recording, carry, events)
 
     n_samples, status_code = driver.run_in_chunks(run_chunk, n, progress, sc.name) if n else \
         (0, 0)

@@ -316,9 +316,11 @@ def step_rows(actions, autoreset, X, OBS, U, NC, ERR, K, keys, episodes, x0, sca
     (N, 24): per-row work space.
     """
     for i in prange(X.shape[0]):
-        _step_row(i, actions, autoreset, X, OBS, U, NC, ERR, K, keys, episodes, x0, scales, xd,
-                  qd, dist, stride, p_plant, p_ctrl, gains, ff_mode, method, dt, n_steps,
-                  residual, limit, action_ref, weights, penalty, min_cable_force,
+        # the row index as int64, as in step_rows_serial (a prange index is uint64): one
+        # compiled _step_row serves both kernels
+        _step_row(np.int64(i), actions, autoreset, X, OBS, U, NC, ERR, K, keys, episodes, x0,
+                  scales, xd, qd, dist, stride, p_plant, p_ctrl, gains, ff_mode, method, dt,
+                  n_steps, residual, limit, action_ref, weights, penalty, min_cable_force,
                   divergence_limit, min_separation, slack_mode, tension_only, applied, clipped,
                   slopes, stage, x_next, reward, terminated, truncated, event)
 

@@ -51,6 +51,7 @@ from twinlift.batch import (
     BatchProblem,
     arrays_from_samples,
     metrics_table,
+    prepare_kernel,
     run_arrays,
 )
 from twinlift.errors import ScenarioError
@@ -207,6 +208,10 @@ def run_sweep(scenario, *, samples: int | None = None, seed: int | None = None, 
     bounds = [(c * chunk_size, min(n, (c + 1) * chunk_size)) for c in range(n_chunks)]
     reused = sorted(c for c in done_on_disk if c < n_chunks) if resume else []
     todo = [c for c in range(n_chunks) if c not in set(reused)]
+    # compile (or load) the kernel here, once, before any worker starts and before the clock:
+    # the workers load it from the cache, and the rate counts no compile
+    compile_s = prepare_kernel(problem, arrays_from_samples(problem, table.iloc[:1]),
+                               progress=progress) if todo else 0.0
     started = time.perf_counter()
     computed: list[int] = []
     bar = None
@@ -245,7 +250,7 @@ def run_sweep(scenario, *, samples: int | None = None, seed: int | None = None, 
             bar.close()
     elapsed = time.perf_counter() - started
     return _assemble(scenario, problem, table, bounds, out, status, computed, reused, elapsed,
-                     worst=worst, figures=figures, seed=seed, spec=spec)
+                     worst=worst, figures=figures, seed=seed, spec=spec, compile_s=compile_s)
 
 
 def _run_on_dask(problem, table, bounds, todo, finish, *, client, scheduler, workers, retries,
@@ -313,7 +318,7 @@ class SweepFailed(RuntimeError):
 
 
 def _assemble(scenario, problem, table, bounds, out, status, computed, reused, elapsed, *,
-              worst, figures, seed, spec) -> SweepOutcome:
+              worst, figures, seed, spec, compile_s=0.0) -> SweepOutcome:
     done = sorted(set(computed) | set(reused))
     pieces_m, pieces_i, rows = [], [], []
     for c in done:
@@ -335,7 +340,7 @@ def _assemble(scenario, problem, table, bounds, out, status, computed, reused, e
                     "chunks_total": len(bounds), "chunks_done": len(done),
                     "chunks_run_now": len(computed), "chunks_reused": len(reused),
                     "seed": seed, "method": spec.method, "chunk_size": bounds[0][1] - bounds[0][0]
-                    if bounds else 0, "elapsed_s": elapsed,
+                    if bounds else 0, "elapsed_s": elapsed, "compile_s": compile_s,
                     "scenario_steps_per_s": (sum(bounds[c][1] - bounds[c][0] for c in computed)
                                              * problem.n_steps / elapsed) if elapsed > 0 else None,
                     "convergence_criterion": (
