@@ -14,8 +14,10 @@ $(STAMP): $(BIN)/python pyproject.toml
 	$(BIN)/python -m pip install --quiet -e ".[test]"
 	touch $(STAMP)
 
+# out/reproduce is the demo's own folder: a second `make demo` overwrites it (--force), from the
+# Numba cache
 demo: $(STAMP)
-	$(BIN)/twinlift reproduce --out out/reproduce
+	$(BIN)/twinlift reproduce --out out/reproduce --force
 
 # two pytest workers (pytest-xdist), one test file each at a time; they share the Numba cache
 # (twinlift/_numba_cache.py serialises its writes)

@@ -53,6 +53,12 @@ def _vector_names(name: str, unit: str) -> list[str]:
     return [f"{name}_{a} ({unit})" for a in _AXES]
 
 
+#: every file :func:`export_csv` may write (``attitudes.csv`` only for runs with the attitude
+#: layer, ``scenario.toml`` only for a result that carries its scenario)
+EXPORT_FILES = ("states.csv", "errors.csv", "forces.csv", "reference.csv", "quadrotors.csv",
+                "attitudes.csv", "events.csv", "scenario.toml")
+
+
 def export_csv(result_or_path: Any, out_dir: str | Path) -> list[Path]:
     """Write the CSV files of a run (a ``Result`` or the path of its archive) into ``out_dir``.
 

@@ -22,13 +22,14 @@ from twinlift.cli.common import (
     EXIT_OK,
     add_force_option,
     refuse_overwrite,
+    refuse_overwrite_file,
     scenario_of,
 )
 from twinlift.errors import ScenarioError
 
 
 def add_certify_parser(subparsers) -> argparse.ArgumentParser:
-    """Add ``twinlift certify SCENARIO.toml | --preset NAME [--search] [--json FILE]
+    """Add ``twinlift certify SCENARIO.toml | --preset NAME [--search] [--json FILE [--force]]
     [--domain psi_r,psi_q,e_x,e_v,e_w]`` to an argparse ``subparsers`` object."""
     p = subparsers.add_parser(
         "certify", help="Theorem 4.1 certificate for a scenario's gains (and a gain search)",
@@ -41,6 +42,7 @@ def add_certify_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--search", action="store_true",
                    help="search gains and constants that certify the largest domain")
     p.add_argument("--json", type=Path, default=None, help="write the full report as JSON")
+    add_force_option(p, "the --json file if it exists already")
     p.add_argument("--domain", default=None, metavar="psi_r,psi_q,e_x,e_v,e_w",
                    help="a domain to certify: Psi bounds for the rod and the cables (in [0,1)), "
                         "|e_x| (m), |e_v| (m/s), |e_w| (rad/s)")
@@ -116,6 +118,8 @@ def cmd_certify(args) -> int:
     input (one line), 1 when the scenario's simulation stopped (the report is still written)."""
     try:
         scenario = scenario_of(args)
+        if args.json is not None:
+            refuse_overwrite_file("certify", args.json, getattr(args, "force", False), "--json")
         domain = Domain.parse(args.domain) if args.domain is not None else None
         report = certify(scenario, domain=domain, search=bool(args.search))
     except ScenarioError as exc:

@@ -23,28 +23,43 @@ EXIT_BAD_INPUT = 2
 EXIT_INTERRUPTED = 130  # the shell's convention for SIGINT
 
 
-def add_force_option(p: argparse.ArgumentParser) -> None:
-    """``--force``: the only way to overwrite a result folder of an earlier run."""
-    p.add_argument("--force", action="store_true",
-                   help="overwrite the result already in the output folder")
+def add_force_option(p: argparse.ArgumentParser, what: str = "the result already in the "
+                     "output folder") -> None:
+    """``--force``: the only way to overwrite the output of an earlier run (``what``: the help
+    line's object, e.g. ``"existing output files"``)."""
+    p.add_argument("--force", action="store_true", help=f"overwrite {what}")
 
 
-def refuse_overwrite(command: str, folder: Path, marker: str, force: bool) -> None:
+def refuse_overwrite(command: str, folder: Path, marker: str | Sequence[str], force: bool,
+                     option: str = "--out") -> None:
     """Raise :class:`ScenarioError` (exit 2) if ``folder/marker`` exists and not ``force``.
 
-    ``marker`` is the file a finished command leaves (``run.h5``, ``disturbance_study.json``);
-    called before any work, so a refused command changes nothing.
+    ``marker`` is the file a finished command leaves (``run.h5``, ``disturbance_study.json``),
+    or several such files (the first one found is named); ``option`` the command's option for
+    the folder (``--out``, ``--csv``). Called before any work, so a refused command changes
+    nothing.
     """
-    if force or not (Path(folder) / marker).exists():
+    markers = (marker,) if isinstance(marker, str) else tuple(marker)
+    found = next((m for m in markers if (Path(folder) / m).exists()), None)
+    if force or found is None:
         return
     what = "result"
     try:  # a run folder says how its run ended; any other folder holds "a result"
         status = json.loads((Path(folder) / "summary.json").read_text())["status"]
-        what = f"{status} run" if marker == "run.h5" else what
+        what = f"{status} run" if found == "run.h5" else what
     except (OSError, ValueError, KeyError, TypeError):
-        what = "run" if marker == "run.h5" else what
-    raise ScenarioError(f"{command}: {folder}/ already holds a {what} ({marker}); pass --force "
-                        f"to overwrite or --out another folder", field="--out")
+        what = "run" if found == "run.h5" else what
+    raise ScenarioError(f"{command}: {folder}/ already holds a {what} ({found}); pass --force "
+                        f"to overwrite or {option} another folder", field=option)
+
+
+def refuse_overwrite_file(command: str, path: Path, force: bool, option: str) -> None:
+    """Raise :class:`ScenarioError` (exit 2) if the output file ``path`` (given with
+    ``option``, e.g. ``--gif``) exists and not ``force``; called before any work."""
+    if force or not Path(path).exists():
+        return
+    raise ScenarioError(f"{command}: {path} already exists; pass --force to overwrite it or "
+                        f"{option} another file", field=option)
 
 
 def add_pdf_option(p) -> None:

@@ -1,13 +1,17 @@
 """``twinlift view`` and ``twinlift export``: animations, the HTML replay and CSV files of a run.
 
-``twinlift view RUN.h5 [--gif FILE] [--mp4 FILE] [--html FILE] [--speed X] [--fps N]``
+``twinlift view RUN.h5 [--gif FILE] [--mp4 FILE] [--html FILE] [--speed X] [--fps N] [--force]``
     Animation (GIF always; MP4 where ffmpeg is installed) and the self-contained HTML 3-D
     replay. Without an output option it writes ``RUN.gif`` and ``RUN.html`` beside the archive.
-``twinlift export RUN.h5 --csv DIR``
+``twinlift export RUN.h5 --csv DIR [--force]``
     CSV files for spreadsheets (see :mod:`twinlift.export`).
 
+Neither overwrites: an output file (or, for ``export``, a CSV file in ``DIR``) that exists
+already is refused before any work, naming it, unless ``--force``.
+
 Exit codes as for every subcommand: 0 success; 2 bad input (an unreadable archive, a bad
-option, or ``--mp4`` without ffmpeg — the other outputs asked for are still written).
+option, an output that exists without ``--force``, or ``--mp4`` without ffmpeg — the other
+outputs asked for are still written).
 """
 
 from __future__ import annotations
@@ -17,7 +21,13 @@ import sys
 from pathlib import Path
 
 from twinlift.cli.argtypes import positive_float, positive_int
-from twinlift.cli.common import EXIT_BAD_INPUT, EXIT_OK
+from twinlift.cli.common import (
+    EXIT_BAD_INPUT,
+    EXIT_OK,
+    add_force_option,
+    refuse_overwrite,
+    refuse_overwrite_file,
+)
 
 
 def add_view_parser(subparsers) -> argparse.ArgumentParser:
@@ -41,6 +51,7 @@ def add_view_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--max-frames", type=positive_int, default=MAX_FRAMES, metavar="N",
                    help=f"at most this many frames; the frame rate is lowered to fit "
                    f"(default {MAX_FRAMES})")
+    add_force_option(p, "output files that exist already")
     p.set_defaults(handler=cmd_view)
     return p
 
@@ -53,6 +64,7 @@ def add_export_parser(subparsers) -> argparse.ArgumentParser:
                               "scenario as TOML.")
     p.add_argument("run", type=Path, help="run archive (run.h5)")
     p.add_argument("--csv", type=Path, required=True, metavar="DIR", help="output folder")
+    add_force_option(p, "the CSV files already in the output folder")
     p.set_defaults(handler=cmd_export)
     return p
 
@@ -69,13 +81,16 @@ def cmd_view(args) -> int:
     from twinlift.viz.animate import FfmpegMissingError, frame_indices, write_gif, write_mp4
     from twinlift.viz.html import write_html
 
+    gif, mp4, html = args.gif, args.mp4, args.html
+    if gif is None and mp4 is None and html is None:
+        gif, html = args.run.with_suffix(".gif"), args.run.with_suffix(".html")
+    for path, option in ((html, "--html"), (gif, "--gif"), (mp4, "--mp4")):
+        if path is not None:
+            refuse_overwrite_file("view", path, getattr(args, "force", False), option)
     result = load_result(args.run)
     if result.t.size == 0:
         print(f"twinlift: error: {args.run}: the run has no samples to show", file=sys.stderr)
         return EXIT_BAD_INPUT
-    gif, mp4, html = args.gif, args.mp4, args.html
-    if gif is None and mp4 is None and html is None:
-        gif, html = args.run.with_suffix(".gif"), args.run.with_suffix(".html")
     status = EXIT_OK
     common = {"speed": args.speed, "max_frames": args.max_frames}
     for path, writer, default_fps in ((html, write_html, 15.0), (gif, write_gif, 12.0),
@@ -98,8 +113,10 @@ def cmd_view(args) -> int:
 
 def cmd_export(args) -> int:
     """Run ``twinlift export``; returns the exit code."""
-    from twinlift.export import export_csv
+    from twinlift.export import EXPORT_FILES, export_csv
 
+    refuse_overwrite("export", args.csv, EXPORT_FILES, getattr(args, "force", False),
+                     option="--csv")
     paths = export_csv(args.run, args.csv)
     print(f"wrote {len(paths)} files to {args.csv}/: " + ", ".join(p.name for p in paths))
     return EXIT_OK

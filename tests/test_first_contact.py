@@ -1,0 +1,179 @@
+"""First contact without silence (issue 25): what a new user meets first.
+
+1. ``make demo`` works a second time (its recipe passes ``--force``);
+2. one overwrite rule for every command that writes files: an existing output is refused
+   (exit 2, naming it) before any work, unless ``--force``;
+3. warnings are one line each (``twinlift: warning: ...``, ``note: ...``), never a path into
+   the package, and a note is not repeated by a study that runs many batches;
+4. small things: LICENSE and CITATION.cff, ``sweep --preset``, "did you mean" for preset
+   names, no ``%%`` in any ``--help``, no commit hashes in README.md.
+"""
+
+from __future__ import annotations
+
+import shlex
+import warnings
+from pathlib import Path
+
+import pytest
+
+import twinlift as tl
+from twinlift.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _exit_code(argv) -> int:
+    try:
+        return main(argv)
+    except SystemExit as exc:  # argparse errors
+        return exc.code
+
+
+def _err_lines(capsys) -> list[str]:
+    return capsys.readouterr().err.strip().splitlines()
+
+
+def _short(name="short", duration=0.1, **changes):
+    return tl.Scenario.preset("paper").replace({"solver.duration": duration, **changes},
+                                               name=name)
+
+
+@pytest.fixture(autouse=True)
+def _quiet_projection():
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", tl.InitialStateProjectedWarning)
+        yield
+
+
+# ------------------------------------------------------------------------------------------------
+# 1. make demo twice
+# ------------------------------------------------------------------------------------------------
+
+
+def _demo_recipe() -> list[str]:
+    """The command lines of the Makefile's ``demo`` target."""
+    lines = (ROOT / "Makefile").read_text().splitlines()
+    start = next(k for k, line in enumerate(lines) if line.startswith("demo:"))
+    recipe = []
+    for line in lines[start + 1:]:
+        if not line.startswith("\t"):
+            break
+        recipe.append(line.strip())
+    return recipe
+
+
+def test_make_demo_runs_twice_into_its_folder(tmp_path, capsys, monkeypatch):
+    """The demo recipe's command, run twice against one folder: both exit 0 (the first
+    `make demo` writes out/reproduce, the second overwrites it). The figures are left out to
+    keep the test cheap; the archives and summaries are written both times."""
+    import twinlift.cli.run as cli_run
+
+    (command,) = _demo_recipe()
+    argv = shlex.split(command)
+    assert argv[0] == "$(BIN)/twinlift" and argv[1] == "reproduce" and "--force" in argv
+    out = tmp_path / "reproduce"
+    argv[argv.index("--out") + 1] = str(out)
+    monkeypatch.setattr(cli_run, "_write_runs", lambda jobs: [
+        cli_run._write_run(result, folder, ()) for result, folder, _ in jobs])
+    assert main(argv[1:]) == 0
+    first = (out / "paper" / "summary.json").read_text()
+    assert main(argv[1:]) == 0  # the second `make demo`
+    assert (out / "paper" / "summary.json").read_text() == first
+    assert "final errors at t = T" in capsys.readouterr().out
+    # without the recipe's --force the second run would be refused
+    assert main([a for a in argv[1:] if a != "--force"]) == 2
+    assert "--force" in _err_lines(capsys)[-1]
+
+
+# ------------------------------------------------------------------------------------------------
+# 2. one overwrite rule
+# ------------------------------------------------------------------------------------------------
+
+
+class _Reached(Exception):
+    """Raised by a stand-in for a command's work: the overwrite check let the command through."""
+
+
+def _reached(*args, **kwargs):
+    raise _Reached
+
+
+#: command -> (where its work starts, to be replaced by _reached), the existing output it must
+#: not overwrite, the argv (``{out}``: the output folder or file), the text the refusal names
+_GATES = {
+    "run": ("twinlift.cli.run.simulate_quietly", "o/run.h5",
+            ["run", "--preset", "paper", "--out", "{out}"], "run.h5"),
+    "reproduce": ("twinlift.cli.run.simulate_quietly", "o/paper/run.h5",
+                  ["reproduce", "--out", "{out}"], "run.h5"),
+    "certify": ("twinlift.cli.certify.certify", "report.json",
+                ["certify", "--preset", "paper", "--json", "{out}"], "report.json"),
+    "disturb": ("twinlift.cli.certify.disturbance_study", "o/disturbance_study.json",
+                ["disturb", "--preset", "paper", "--levels", "0.1", "--out", "{out}"],
+                "disturbance_study.json"),
+    "perturbation": ("twinlift.cli.perturbation.run_perturbation_study", "o/perturbation.json",
+                     ["perturbation", "--eps", "0.1", "--out", "{out}"], "perturbation.json"),
+    "robustness": ("twinlift.cli.robustness.robustness_study", "o/robustness.json",
+                   ["robustness", "--preset", "paper", "--out", "{out}"], "robustness.json"),
+    "compare": ("twinlift.analysis.compare.run_comparison", "o/compare.json",
+                ["compare", "paper", "--out", "{out}"], "compare.json"),
+    "view --gif": ("twinlift.result.load_result", "a.gif",
+                   ["view", "run.h5", "--gif", "{out}"], "a.gif"),
+    "view --html": ("twinlift.result.load_result", "a.html",
+                    ["view", "run.h5", "--gif", "new.gif", "--html", "{out}"], "a.html"),
+    "view --mp4": ("twinlift.result.load_result", "a.mp4",
+                   ["view", "run.h5", "--mp4", "{out}"], "a.mp4"),
+    "view (default files)": ("twinlift.result.load_result", "run.gif", ["view", "run.h5"],
+                             "run.gif"),
+    "export": ("twinlift.export.export_csv", "csv/events.csv",
+               ["export", "run.h5", "--csv", "{out}"], "events.csv"),
+}
+
+
+@pytest.mark.parametrize("command", list(_GATES))
+def test_every_writing_command_refuses_an_existing_output_unless_force(command, tmp_path, capsys,
+                                                                       monkeypatch):
+    """Exit 2 naming the output, before any work (the stand-in for the work is not reached);
+    with --force the command goes on to its work."""
+    target, existing, argv, named = _GATES[command]
+    module, name = target.rsplit(".", 1)
+    monkeypatch.setattr(f"{module}.{name}", _reached)
+    monkeypatch.chdir(tmp_path)
+    path = tmp_path / existing
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_bytes(b"earlier result")
+    out = str(tmp_path / Path(existing).parts[0]) if "/" in existing else str(path)
+    argv = [a.replace("{out}", out) for a in argv]
+    assert _exit_code(argv) == 2
+    (line,) = _err_lines(capsys)
+    assert line.startswith(f"twinlift: error: {command.split()[0]}: ") and named in line
+    assert "--force" in line
+    assert path.read_bytes() == b"earlier result"
+    with pytest.raises(_Reached):
+        main([*argv, "--force"])
+
+
+def test_view_and_export_refuse_then_overwrite_with_force(tmp_path, capsys):
+    """The real commands on a short run: a second `view` / `export` into the same files is
+    refused and changes nothing; with --force it writes them again."""
+    archive = _short(duration=0.2).save(tmp_path / "s.toml")
+    assert main(["run", str(archive), "--out", str(tmp_path / "r"), "--no-figures",
+                 "--quiet"]) == 0
+    run = str(tmp_path / "r" / "run.h5")
+    gif = tmp_path / "a.gif"
+    view = ["view", run, "--gif", str(gif), "--fps", "2", "--max-frames", "2"]
+    assert main(view) == 0
+    before = gif.stat().st_mtime_ns
+    assert main(view) == 2
+    assert f"view: {gif} already exists; pass --force" in _err_lines(capsys)[-1]
+    assert gif.stat().st_mtime_ns == before
+    assert main([*view, "--force"]) == 0
+    csv = tmp_path / "csv"
+    export = ["export", run, "--csv", str(csv)]
+    assert main(export) == 0
+    assert main(export) == 2
+    assert _err_lines(capsys)[-1] == (
+        f"twinlift: error: export: {csv}/ already holds a result (states.csv); pass --force to "
+        f"overwrite or --csv another folder")
+    assert main([*export, "--force"]) == 0
+    assert "wrote 7 files" in capsys.readouterr().out
