@@ -11,6 +11,7 @@
 
 from __future__ import annotations
 
+import re
 import shlex
 import warnings
 from pathlib import Path
@@ -177,3 +178,62 @@ def test_view_and_export_refuse_then_overwrite_with_force(tmp_path, capsys):
         f"overwrite or --csv another folder")
     assert main([*export, "--force"]) == 0
     assert "wrote 7 files" in capsys.readouterr().out
+
+
+# ------------------------------------------------------------------------------------------------
+# 3. warnings: one line each, no package paths
+# ------------------------------------------------------------------------------------------------
+
+_PACKAGE_PATH = re.compile(r"twinlift[/\\][\w/\\]*\.py:")
+
+
+def _assert_clean(err: str) -> list[str]:
+    assert not _PACKAGE_PATH.search(err), err
+    lines = [line for line in err.splitlines() if "warning" in line.lower() or "note:" in line]
+    for line in lines:
+        assert line.startswith(("twinlift: warning: ", "note: ")), line
+    return lines
+
+
+def test_a_step_beyond_the_estimate_is_one_line_without_paths(tmp_path, capsys):
+    assert main(["run", "--preset", "paper", "--dt", "0.5", "--duration", "2", "--out",
+                 str(tmp_path / "big"), "--no-figures", "--quiet"]) == 1
+    lines = _assert_clean(capsys.readouterr().err)
+    assert [line for line in lines if "solver.dt = 0.5 s exceeds" in line] == [lines[0]]
+    # the same warning from a batch (raised inside the package, shown by the CLI's hook)
+    path = _short(duration=2.0, **{"solver.dt": 0.5}).save(tmp_path / "big.toml")
+    with warnings.catch_warnings():
+        warnings.simplefilter("always")
+        assert main(["sweep", str(path), "--replicates", "--samples", "2", "--out",
+                     str(tmp_path / "sw"), "--no-figures", "--quiet"]) == 0
+    lines = _assert_clean(capsys.readouterr().err)
+    assert len([line for line in lines if "solver.dt = 0.5 s exceeds" in line]) == 1, lines
+
+
+def test_a_study_of_many_batches_notes_the_projection_once(tmp_path, capsys):
+    """`twinlift robustness` runs several batches of the paper's (off-manifold) start: the
+    projection note comes once, as one line, with no source path of the package."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("always")  # as a fresh process would show them, every one
+        assert main(["robustness", "--preset", "paper", "--knobs", "delay,noise", "--points",
+                     "3", "--seeds", "2", "--duration", "1", "--out", str(tmp_path / "rb")]) == 0
+    lines = _assert_clean(capsys.readouterr().err)
+    assert len([line for line in lines if "off the manifold" in line]) == 1, lines
+
+
+def test_warnings_from_anywhere_print_as_one_line_and_the_hook_is_restored(capsys,
+                                                                           monkeypatch):
+    import twinlift.cli.run as cli_run
+
+    def noisy(args):
+        warnings.warn("first line\n  second line", UserWarning, stacklevel=1)
+        warnings.warn("first line\n  second line", UserWarning, stacklevel=1)
+        return 0
+
+    show, formatting = warnings.showwarning, warnings.formatwarning
+    monkeypatch.setattr(cli_run, "cmd_scenario", noisy)
+    with warnings.catch_warnings():
+        warnings.simplefilter("always")
+        assert main(["scenario", "list"]) == 0
+    assert capsys.readouterr().err == "twinlift: warning: first line second line\n"
+    assert (warnings.showwarning, warnings.formatwarning) == (show, formatting)

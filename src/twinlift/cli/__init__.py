@@ -4,6 +4,10 @@ Exit codes: 0 success; 1 a simulation stopped by a fatal event (the partial resu
 the event printed on one line); 2 bad input (one line naming the field, the value and what is
 allowed); 128 + signal after Ctrl-C or SIGTERM.
 
+Warnings raised while a command runs are printed as one line each on standard error,
+``twinlift: warning: <message>`` (``note: <message>`` for the initial-state projection), each
+text once per command, never with the package's source path (:func:`one_line_warnings`).
+
 Each command family lives in a module of this package (``run``, ``certify``, ``perturbation``,
 ``sweep``, ``view``) with an ``add_<command>_parser(subparsers)`` function and a
 ``cmd_<command>(args)`` handler returning the exit code; :data:`COMMAND_TABLE` names them. Only
@@ -15,12 +19,14 @@ list every command.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import sys
-from collections.abc import Sequence
+import warnings
+from collections.abc import Iterator, Sequence
 from typing import NamedTuple
 
-from twinlift.cli.common import EXIT_BAD_INPUT, EXIT_INTERRUPTED
+from twinlift.cli.common import EXIT_BAD_INPUT, EXIT_INTERRUPTED, warning_line
 from twinlift.errors import ScenarioError
 
 
@@ -102,19 +108,47 @@ def build_parser(requested: str | None = None,
     return parser
 
 
+@contextlib.contextmanager
+def one_line_warnings() -> Iterator[None]:
+    """While inside, every warning shown is printed as :func:`warning_line` to the current
+    ``sys.stderr``, each line once (a study that runs many batches repeats none).
+
+    ``warnings.showwarning`` and ``warnings.formatwarning`` are restored on exit, so ``main``
+    called in-process leaves the interpreter as it found it.
+    """
+    seen: set[str] = set()
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        text = warning_line(message, category)
+        if text not in seen:
+            seen.add(text)
+            print(text, file=sys.stderr if file is None else file)
+
+    def format_one_line(message, category, filename, lineno, line=None):
+        return warning_line(message, category) + "\n"
+
+    saved = warnings.showwarning, warnings.formatwarning
+    warnings.showwarning, warnings.formatwarning = show, format_one_line
+    try:
+        yield
+    finally:
+        warnings.showwarning, warnings.formatwarning = saved
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Parse ``argv`` (default ``sys.argv[1:]``), run the subcommand; returns the exit code."""
     argv = list(sys.argv[1:] if argv is None else argv)
     requested = next((a for a in argv if not a.startswith("-")), None)
     args = build_parser(requested).parse_args(argv)
-    try:
-        return args.handler(args)
-    except ScenarioError as exc:
-        print(f"twinlift: error: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    except KeyboardInterrupt:
-        print("twinlift: interrupted", file=sys.stderr)
-        return EXIT_INTERRUPTED
+    with one_line_warnings():
+        try:
+            return args.handler(args)
+        except ScenarioError as exc:
+            print(f"twinlift: error: {exc}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        except KeyboardInterrupt:
+            print("twinlift: interrupted", file=sys.stderr)
+            return EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":

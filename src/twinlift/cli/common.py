@@ -79,22 +79,43 @@ def figures_note(formats: Sequence[str]) -> str:
     return "figures (" + " and ".join(f.upper() for f in formats) + ")"
 
 
+def warning_line(message: Warning | str, category: type[Warning]) -> str:
+    """The one line the CLI prints for a warning: ``twinlift: warning: <message>``, or
+    ``note: <message>`` for :class:`~twinlift.errors.InitialStateProjectedWarning`; white space
+    (newlines too) collapsed, no source path."""
+    text = " ".join(str(message).split())
+    if issubclass(category, InitialStateProjectedWarning):
+        return f"note: {text}"
+    return f"twinlift: warning: {text}"
+
+
+def notes_and_warnings(caught) -> list[str]:
+    """The initial-state projection notes among recorded warnings (``catch_warnings(record=
+    True)``), each text once; every other warning is printed to stderr at once as its
+    :func:`warning_line` (even with ``--quiet``), each text once."""
+    notes, shown = [], set()
+    for w in caught:
+        if issubclass(w.category, InitialStateProjectedWarning):
+            if str(w.message) not in notes:
+                notes.append(str(w.message))
+        elif (line := warning_line(w.message, w.category)) not in shown:
+            shown.add(line)
+            print(line, file=sys.stderr)
+    return notes
+
+
 def simulate_quietly(scenario, **overrides):
     """``simulate(scenario, **overrides)`` and the initial-state projection notes (strings).
 
-    A step beyond the stability estimate is printed to stderr at once, even with ``--quiet``.
+    Every other warning (a step beyond the stability estimate, say) is printed to stderr at
+    once as one line, even with ``--quiet``.
     """
-    from twinlift.errors import StepSizeWarning
     from twinlift.simulate import simulate
 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", InitialStateProjectedWarning)
         result = simulate(scenario, **overrides)
-    notes = [str(w.message) for w in caught if issubclass(w.category, InitialStateProjectedWarning)]
-    for w in caught:
-        if issubclass(w.category, StepSizeWarning):
-            print(f"twinlift: warning: {w.message}", file=sys.stderr)
-    return result, notes
+    return result, notes_and_warnings(caught)
 
 
 def sigterm_as_ctrl_c(command):

@@ -10,7 +10,13 @@ from pathlib import Path
 
 from twinlift import sweep
 from twinlift.cli.argtypes import nonnegative_int, positive_int
-from twinlift.cli.common import EXIT_BAD_INPUT, EXIT_FAILED_RUN, EXIT_INTERRUPTED, EXIT_OK
+from twinlift.cli.common import (
+    EXIT_BAD_INPUT,
+    EXIT_FAILED_RUN,
+    EXIT_INTERRUPTED,
+    EXIT_OK,
+    notes_and_warnings,
+)
 from twinlift.errors import InitialStateProjectedWarning, ScenarioError
 from twinlift.layout import ERROR_NAMES
 
@@ -100,9 +106,9 @@ def cmd_sweep(args) -> int:
                                       replicates=getattr(args, "replicates", False),
                                       progress=not args.quiet, worst=args.worst,
                                       figures=not args.no_figures)
+        notes = notes_and_warnings(caught)  # prints the other warnings (solver.dt) at once
         if not args.quiet:
-            for note in {str(w.message) for w in caught
-                         if issubclass(w.category, InitialStateProjectedWarning)}:
+            for note in notes:
                 print(f"note: {note}")
     except ScenarioError as exc:
         print(f"twinlift: error: {exc}", file=sys.stderr)

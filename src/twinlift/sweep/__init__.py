@@ -55,6 +55,7 @@ from twinlift.batch import (
 )
 from twinlift.errors import ScenarioError
 from twinlift.io import tables
+from twinlift.stability import check_step
 from twinlift.sweep.report import (  # noqa: F401  (QUANTILES, summarize: re-exported)
     QUANTILES,
     json_default,
@@ -173,6 +174,7 @@ def run_sweep(scenario, *, samples: int | None = None, seed: int | None = None, 
     problem = BatchProblem.from_scenario(
         scenario, settle_fraction=spec.settle_fraction, tolerance=spec.tolerance,
         window=spec.window, per_sample_disturbance=spec.disturbance.seeds == "per-sample")
+    check_step(scenario)  # StepSizeWarning naming solver.dt, as simulate and simulate_batch warn
     table = draw_samples(spec, n, seed, scenario=scenario)
     if problem.random_channel.any() and "disturbance.seed" not in table:
         problem = BatchProblem.from_scenario(scenario, settle_fraction=spec.settle_fraction,
