@@ -237,3 +237,23 @@ def test_warnings_from_anywhere_print_as_one_line_and_the_hook_is_restored(capsy
         assert main(["scenario", "list"]) == 0
     assert capsys.readouterr().err == "twinlift: warning: first line second line\n"
     assert (warnings.showwarning, warnings.formatwarning) == (show, formatting)
+
+
+# ------------------------------------------------------------------------------------------------
+# 4. small things
+# ------------------------------------------------------------------------------------------------
+
+
+def test_license_and_citation():
+    import yaml  # a dependency of dask
+
+    license_text = (ROOT / "LICENSE").read_text()
+    assert license_text.startswith("MIT License") and "the twinlift authors" in license_text
+    cff = yaml.safe_load((ROOT / "CITATION.cff").read_text())
+    assert cff["cff-version"] == "1.2.0" and cff["title"] == "twinlift"
+    assert cff["version"] == tl.__version__
+    assert cff["license"] == "MIT"
+    (paper,) = cff["references"]
+    assert paper["title"] == ("Geometric Control of two Quadrotors Carrying a Rigid Rod with "
+                              "Elastic Cables")
+    assert [a["family-names"] for a in paper["authors"]] == ["Goodman", "Colombo"]
