@@ -19,7 +19,7 @@ from pathlib import Path
 import pytest
 
 import twinlift as tl
-from twinlift.cli import main
+from twinlift.cli import COMMAND_TABLE, build_parser, main
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -257,3 +257,70 @@ def test_license_and_citation():
     assert paper["title"] == ("Geometric Control of two Quadrotors Carrying a Rigid Rod with "
                               "Elastic Cables")
     assert [a["family-names"] for a in paper["authors"]] == ["Goodman", "Colombo"]
+
+
+def test_sweep_takes_a_preset_like_run(tmp_path, capsys):
+    out = tmp_path / "sw"
+    argv = ["sweep", "--preset", "paper", "--replicates", "--samples", "2", "--out", str(out),
+            "--no-figures", "--quiet"]
+    assert main(argv) == 0
+    assert "2 of 2 samples" in capsys.readouterr().out and (out / "sweep.h5").exists()
+    # a preset has no [sweep] table: without --replicates the usual refusal
+    assert main(["sweep", "--preset", "paper", "--out", str(tmp_path / "b"), "--quiet"]) == 2
+    assert "no [sweep] table" in _err_lines(capsys)[-1]
+    path = _short().save(tmp_path / "s.toml")
+    for argv in (["sweep", str(path), "--preset", "paper"], ["sweep"]):
+        assert main([*argv, "--out", str(tmp_path / "c"), "--quiet"]) == 2
+        assert "exactly one" in _err_lines(capsys)[-1]
+    assert not (tmp_path / "b").exists() and not (tmp_path / "c").exists()
+
+
+_PRESET_ERROR = ("unknown preset 'papr' (did you mean 'paper'?); allowed: paper, paper-full, "
+                 "paper-physical, paper-realistic")
+
+
+@pytest.mark.parametrize("argv", [
+    ["run", "--preset", "papr"],
+    ["scenario", "show", "papr"],
+    ["sweep", "--preset", "papr", "--replicates"],
+    ["certify", "--preset", "papr"],
+    ["disturb", "--preset", "papr", "--levels", "0.1"],
+    ["robustness", "--preset", "papr"],
+])
+def test_a_mistyped_preset_gets_a_did_you_mean(argv, tmp_path, capsys):
+    assert main([*argv, *(["--out", str(tmp_path / "o")] if argv[0] in (
+        "run", "sweep", "disturb", "robustness") else [])]) == 2
+    assert _err_lines(capsys) == [f"twinlift: error: {_PRESET_ERROR}"]
+
+
+def test_a_mistyped_preset_in_python():
+    with pytest.raises(tl.ScenarioError) as exc:
+        tl.Scenario.preset("papr")
+    assert str(exc.value) == _PRESET_ERROR and exc.value.field == "preset"
+    with pytest.raises(tl.ScenarioError, match=r"unknown preset 'xyzzy'; allowed: paper, "):
+        tl.Scenario.preset("xyzzy")  # nothing close: no hint
+    pytest.importorskip("gymnasium")
+    from twinlift.gym.env import resolve_scenario
+
+    with pytest.raises(tl.ScenarioError, match=re.escape(_PRESET_ERROR)):
+        resolve_scenario("papr")
+
+
+def _helps(parser, name="twinlift"):
+    """(command, help text) of ``parser`` and every real subparser below it."""
+    import argparse
+
+    yield name, parser.format_help()
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for sub, p in action.choices.items():
+                if p.add_help:  # the placeholders of the commands not built have no help
+                    yield from _helps(p, f"{name} {sub}")
+
+
+def test_no_help_shows_a_doubled_percent():
+    texts = dict(kv for command in COMMAND_TABLE for kv in _helps(build_parser(command.name)))
+    assert {f"twinlift {c.name}" for c in COMMAND_TABLE} <= set(texts)
+    assert "twinlift scenario show" in texts
+    assert [name for name, text in texts.items() if "%%" in text] == []
+    assert "+-30 % on the plant" in " ".join(texts["twinlift compare"].split())

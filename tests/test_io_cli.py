@@ -71,7 +71,7 @@ def test_cli_run_writes_outputs(tmp_path, capsys):
 
 
 @pytest.mark.parametrize(("argv", "needle"), [
-    (["scenario", "show", "nope"], "preset = 'nope'"),
+    (["scenario", "show", "nope"], "unknown preset 'nope'"),
     (["run", "--preset", "paper", "--dt", "-1"], "--dt"),
     (["run", "--preset", "paper", "--integrator", "leapfrog"], "--integrator"),
     (["run"], "exactly one"),

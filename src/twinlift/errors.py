@@ -187,7 +187,7 @@ def _field_reason(where: _Location) -> str:
 _QUOTED = re.compile(r"'([^']*)'")
 
 
-def _did_you_mean(word: Any, allowed: list[str]) -> str:
+def did_you_mean(word: Any, allowed: list[str]) -> str:
     """`` (did you mean 'x'?)`` for the closest allowed word (case and spaces ignored), or ''."""
     folded = {a.lower(): a for a in allowed}
     key = str(word).strip().lower()
@@ -205,7 +205,7 @@ def _message(error: dict[str, Any], where: _Location) -> tuple[str, str]:
     got = "None" if value is None else type(value).__name__
     if kind == "extra_forbidden":
         allowed = where.allowed_keys()
-        message = f"{path}: unknown key" + _did_you_mean(where.parts[-1], allowed)
+        message = f"{path}: unknown key" + did_you_mean(where.parts[-1], allowed)
         if allowed:
             message += f"; allowed keys here: {', '.join(allowed)}"
         return path, message
@@ -219,7 +219,7 @@ def _message(error: dict[str, Any], where: _Location) -> tuple[str, str]:
     if kind == "union_tag_invalid":
         tags = _QUOTED.findall(str(ctx.get("expected_tags", "")))
         tag = ctx.get("tag")
-        return f"{path}.kind", (f"{path}.kind = {tag!r}: unknown kind{_did_you_mean(tag, tags)}; "
+        return f"{path}.kind", (f"{path}.kind = {tag!r}: unknown kind{did_you_mean(tag, tags)}; "
                                 f"allowed: {ctx.get('expected_tags', '')}")
     if kind == "union_tag_not_found":
         tags = sorted(str(_kind_tag(m)) for m in _models_in(where.annotation) if _kind_tag(m))
@@ -238,7 +238,7 @@ def _message(error: dict[str, Any], where: _Location) -> tuple[str, str]:
                       f"given); must be {what}")
     if kind == "literal_error":
         allowed = _QUOTED.findall(str(ctx.get("expected", "")))
-        return path, f"{path} = {shown}: {error['msg']}" + _did_you_mean(value, allowed)
+        return path, f"{path} = {shown}: {error['msg']}" + did_you_mean(value, allowed)
     if kind in ("float_type", "int_type", "string_type", "bool_type"):
         return path, f"{path} = {shown}: {error['msg']}, got {got}"
     if kind == "finite_number":

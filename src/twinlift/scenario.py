@@ -30,7 +30,7 @@ from pydantic import Field, StrictBool, ValidationError, model_validator
 
 from twinlift._toml import dumps_model
 from twinlift.disturbances import Disturbance
-from twinlift.errors import ScenarioError, malformed_toml, scenario_error_from
+from twinlift.errors import ScenarioError, did_you_mean, malformed_toml, scenario_error_from
 from twinlift.layout import (
     CONTROLLER_KINDS,
     FEEDFORWARD_MODES,
@@ -299,10 +299,8 @@ class Scenario(Frozen):
         """A named preset (see :data:`PRESETS`)."""
         try:
             factory = PRESETS[name]
-        except KeyError:
-            raise ScenarioError(
-                f"preset = {name!r}: unknown preset; allowed: {', '.join(sorted(PRESETS))}",
-                field="preset") from None
+        except (KeyError, TypeError):
+            raise ScenarioError(unknown_preset_message(name), field="preset") from None
         return factory()
 
     def replace(self, changes: dict[str, Any] | None = None, **top_level: Any) -> Scenario:
@@ -477,3 +475,10 @@ def paper_realistic() -> Scenario:
 #: preset name -> factory
 PRESETS = {"paper": paper, "paper-physical": paper_physical, "paper-full": paper_full,
            "paper-realistic": paper_realistic}
+
+
+def unknown_preset_message(name: object) -> str:
+    """``unknown preset 'papr' (did you mean 'paper'?); allowed: paper, paper-full, ...``: the
+    one line every place that takes a preset name gives for a name that is not one."""
+    hint = did_you_mean(name, list(PRESETS)) if isinstance(name, str) else ""
+    return f"unknown preset {name!r}{hint}; allowed: {', '.join(sorted(PRESETS))}"

@@ -32,7 +32,7 @@ def add_compare_parser(subparsers) -> argparse.ArgumentParser:
     p = subparsers.add_parser(
         "compare", help="controllers side by side: tracking, thrust, tension, robustness",
         description="For each scenario and controller: a nominal run and a robustness batch "
-                    "(rod mass +-30 %% on the plant, cables tilted <= 0.2 rad); writes "
+                    "(rod mass +-30 % on the plant, cables tilted <= 0.2 rad); writes "
                     "compare.csv, compare.md, compare.json and compare_errors.png, "
                     "compare_bars.png (docs/compare.md).")
     p.add_argument("scenarios", nargs="+", metavar="SCENARIO",

@@ -16,6 +16,7 @@ from twinlift.cli.common import (
     EXIT_INTERRUPTED,
     EXIT_OK,
     notes_and_warnings,
+    scenario_of,
 )
 from twinlift.errors import InitialStateProjectedWarning, ScenarioError
 from twinlift.layout import ERROR_NAMES
@@ -30,7 +31,10 @@ def add_sweep_parser(subparsers) -> argparse.ArgumentParser:
                     "scenarios and figures to --out. Exit 0 when the sweep ran (whatever the "
                     "samples did), 1 when it could not complete, 2 on bad input, 130 on Ctrl-C "
                     "(finished chunks are kept: --resume continues).")
-    p.add_argument("scenario", type=Path, help="scenario TOML file (with a [sweep] table)")
+    p.add_argument("scenario", nargs="?", type=Path,
+                   help="scenario TOML file (with a [sweep] table)")
+    p.add_argument("--preset", help="use a preset instead of a file (the presets have no "
+                   "[sweep] table: with --replicates, N identical copies)")
     p.add_argument("--samples", type=positive_int, help="number of samples (default: the "
                    "[sweep] table's samples)")
     p.add_argument("--seed", type=nonnegative_int,
@@ -92,10 +96,8 @@ def _print_summary(summary: dict, out: Path, quiet: bool) -> None:
 
 def cmd_sweep(args) -> int:
     """``twinlift sweep``: exit 0 ran, 1 could not complete, 2 bad input, 130 interrupted."""
-    from twinlift.scenario import load_scenario
-
     try:
-        scenario = load_scenario(args.scenario)
+        scenario = scenario_of(args)
         out = args.out or Path("out") / f"sweep-{scenario.name}"
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", InitialStateProjectedWarning)

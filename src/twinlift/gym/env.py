@@ -17,7 +17,7 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 
-from twinlift.errors import ScenarioError
+from twinlift.errors import ScenarioError, did_you_mean
 from twinlift.events import event_from_code
 from twinlift.gym import _kernel as K
 from twinlift.layout import ERROR_NAMES, P_G, P_M_Q, P_M_R, STATE_FIELDS, STATE_SIZE
@@ -51,7 +51,7 @@ _Applied = namedtuple("_Applied", "u")
 
 def resolve_scenario(scenario):
     """A :class:`twinlift.Scenario` from a Scenario, a preset name or a TOML path."""
-    from twinlift.scenario import PRESETS, Scenario, load_scenario
+    from twinlift.scenario import PRESETS, Scenario, load_scenario, unknown_preset_message
 
     if isinstance(scenario, Scenario):
         return scenario
@@ -60,6 +60,9 @@ def resolve_scenario(scenario):
     if isinstance(scenario, (str, Path)) and (Path(scenario).suffix == ".toml"
                                               or Path(scenario).is_file()):
         return load_scenario(scenario)
+    if isinstance(scenario, str) and did_you_mean(scenario, list(PRESETS)):
+        raise ScenarioError(f"scenario = {scenario!r}: {unknown_preset_message(scenario)} (or "
+                            f"a twinlift.Scenario, or a .toml path)", field="scenario")
     raise ScenarioError(f"scenario = {scenario!r}: expected a twinlift.Scenario, a preset name "
                         f"({', '.join(map(repr, sorted(PRESETS)))}) or a .toml path",
                         field="scenario")
@@ -204,7 +207,8 @@ class TwinLiftEnv(gymnasium.Env):
     ``"paper"``; reduced plant, geometric controller, ``euler`` or ``rk4-zoh``). ``action``:
     ``"thrust"`` (the thrust forces u_1, u_2, world frame, N) or ``"residual"`` (added to the
     controller's command); ``action_limit`` (N) bounds every component (default 6 hover thrusts
-    ``(m_Q + m_r/2) g`` for ``thrust``, 1 for ``residual``); actions are clipped to it.
+    ``(m_Q + m_r/2) g`` for ``thrust``, 1 hover thrust for ``residual``: 59.2 N and 9.86 N on
+    ``paper``); actions are clipped to it.
     ``perturbation``: half-widths of the uniform initial offsets (``DEFAULT_PERTURBATION``;
     ``None``: the scenario's projected start exactly). ``reward_weights`` override entries of
     ``DEFAULT_WEIGHTS``; ``termination_penalty`` is subtracted on a fatal event;
