@@ -324,3 +324,15 @@ def test_no_help_shows_a_doubled_percent():
     assert "twinlift scenario show" in texts
     assert [name for name, text in texts.items() if "%%" in text] == []
     assert "+-30 % on the plant" in " ".join(texts["twinlift compare"].split())
+
+
+def test_the_residual_action_limit_is_one_hover_thrust():
+    pytest.importorskip("gymnasium")
+    from twinlift.gym.env import Setup
+
+    residual, thrust = Setup("paper", action="residual"), Setup("paper", action="thrust")
+    assert residual.limit == residual.hover == pytest.approx(9.86, abs=0.005)
+    assert thrust.limit == pytest.approx(6 * thrust.hover) and round(thrust.limit, 1) == 59.2
+    row = next(line for line in (ROOT / "docs" / "gym.md").read_text().splitlines()
+               if line.startswith("| `action_limit` |"))
+    assert "1 hover thrust (`residual`)" in row and "9.86 N" in row and "59.2 N" in row
