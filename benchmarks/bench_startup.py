@@ -28,7 +28,7 @@ from pathlib import Path
 
 TWINLIFT = [sys.executable, "-m", "twinlift"]
 
-#: what -> target wall time, s (README "Speed")
+#: what -> target wall time, s (docs/changelog.md "Speed")
 TARGETS = {
     "twinlift --version": 0.3,
     "twinlift --help": 0.3,

@@ -336,3 +336,19 @@ def test_the_residual_action_limit_is_one_hover_thrust():
     row = next(line for line in (ROOT / "docs" / "gym.md").read_text().splitlines()
                if line.startswith("| `action_limit` |"))
     assert "1 hover thrust (`residual`)" in row and "9.86 N" in row and "59.2 N" in row
+
+
+_COMMIT_HASH = re.compile(r"(?<![\w.-])(?=[0-9a-f]*[a-f])(?=[0-9a-f]*[0-9])[0-9a-f]{7,40}(?![\w-])")
+
+
+def test_the_commit_hash_pattern():
+    assert _COMMIT_HASH.findall("at 8dfc8c1 and f73d82b (a1b2c3d4e5f6a7b8c9d0)") == [
+        "8dfc8c1", "f73d82b", "a1b2c3d4e5f6a7b8c9d0"]
+    assert not _COMMIT_HASH.findall("10000000 samples, e_x 1.690e-03, defaced, x_r_1234abcd")
+
+
+def test_readme_carries_no_commit_hashes():
+    """README.md is the first page a user reads: measurements and their commits live in
+    docs/changelog.md."""
+    assert _COMMIT_HASH.findall((ROOT / "README.md").read_text()) == []
+    assert _COMMIT_HASH.findall((ROOT / "docs" / "changelog.md").read_text())  # moved, kept
