@@ -10,7 +10,14 @@ from pathlib import Path
 
 from twinlift import sweep
 from twinlift.cli.argtypes import nonnegative_int, positive_int
-from twinlift.cli.common import EXIT_BAD_INPUT, EXIT_FAILED_RUN, EXIT_INTERRUPTED, EXIT_OK
+from twinlift.cli.common import (
+    EXIT_BAD_INPUT,
+    EXIT_FAILED_RUN,
+    EXIT_INTERRUPTED,
+    EXIT_OK,
+    notes_and_warnings,
+    scenario_of,
+)
 from twinlift.errors import InitialStateProjectedWarning, ScenarioError
 from twinlift.layout import ERROR_NAMES
 
@@ -24,7 +31,10 @@ def add_sweep_parser(subparsers) -> argparse.ArgumentParser:
                     "scenarios and figures to --out. Exit 0 when the sweep ran (whatever the "
                     "samples did), 1 when it could not complete, 2 on bad input, 130 on Ctrl-C "
                     "(finished chunks are kept: --resume continues).")
-    p.add_argument("scenario", type=Path, help="scenario TOML file (with a [sweep] table)")
+    p.add_argument("scenario", nargs="?", type=Path,
+                   help="scenario TOML file (with a [sweep] table)")
+    p.add_argument("--preset", help="use a preset instead of a file (the presets have no "
+                   "[sweep] table: with --replicates, N identical copies)")
     p.add_argument("--samples", type=positive_int, help="number of samples (default: the "
                    "[sweep] table's samples)")
     p.add_argument("--seed", type=nonnegative_int,
@@ -88,10 +98,8 @@ def _print_summary(summary: dict, out: Path, quiet: bool) -> None:
 
 def cmd_sweep(args) -> int:
     """``twinlift sweep``: exit 0 ran, 1 could not complete, 2 bad input, 130 interrupted."""
-    from twinlift.scenario import load_scenario
-
     try:
-        scenario = load_scenario(args.scenario)
+        scenario = scenario_of(args)
         out = args.out or Path("out") / f"sweep-{scenario.name}"
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", InitialStateProjectedWarning)
@@ -102,9 +110,9 @@ def cmd_sweep(args) -> int:
                                       replicates=getattr(args, "replicates", False),
                                       progress=not args.quiet, worst=args.worst,
                                       figures=not args.no_figures)
+        notes = notes_and_warnings(caught)  # prints the other warnings (solver.dt) at once
         if not args.quiet:
-            for note in {str(w.message) for w in caught
-                         if issubclass(w.category, InitialStateProjectedWarning)}:
+            for note in notes:
                 print(f"note: {note}")
     except ScenarioError as exc:
         print(f"twinlift: error: {exc}", file=sys.stderr)
