@@ -309,4 +309,5 @@ def simulate_batch(scenario, samples=None, *, seed: int | None = None, spec=None
 
 
 def _warn_if_projected(problem: BatchProblem) -> None:
-    project_initial_state(problem.x0, warn=True)  # the scenario's own data, once per call
+    # stacklevel 4: the warning names the caller of simulate_batch, not this module
+    project_initial_state(problem.x0, warn=True, stacklevel=4)  # once per call
