@@ -8,7 +8,12 @@ names the seed that reproduces it. The helpers work on the flat arrays of
 from __future__ import annotations
 
 import functools
+import os
+import subprocess
+import sys
+import time
 import warnings
+from pathlib import Path
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -20,6 +25,28 @@ from twinlift.models.reduced import reduced_rhs
 from twinlift.reference import sample_reference
 
 E3 = np.array([0.0, 0.0, 1.0])
+
+
+def pytest_configure(config):
+    """With pytest-xdist workers, compile the suite's kernels once before they start
+    (``tests/warmup.py``, two groups in two processes at once), so that no two workers compile
+    the same kernel; ``TWINLIFT_NO_WARMUP=1`` skips it. Only the controller process does this."""
+    workers = getattr(config.option, "numprocesses", None)
+    if hasattr(config, "workerinput") or not workers or os.environ.get("TWINLIFT_NO_WARMUP"):
+        return
+    script = Path(__file__).with_name("warmup.py")
+    started = time.perf_counter()
+    procs = [subprocess.Popen([sys.executable, str(script), group], stdout=subprocess.DEVNULL,
+                              stderr=subprocess.PIPE, text=True)
+             for group in ("full", "reduced")]
+    failed = []
+    for group, proc in zip(("full", "reduced"), procs, strict=True):
+        _, err = proc.communicate()
+        if proc.returncode != 0:
+            failed.append(f"{group}: {err.strip().splitlines()[-1] if err.strip() else '?'}")
+    note = f"; failed ({'; '.join(failed)}), the tests compile on demand" if failed else ""
+    sys.stderr.write(f"warm-up: kernels compiled or loaded in {time.perf_counter() - started:.0f}"
+                     f" s before the workers start{note}\n")
 
 
 def unit(v):

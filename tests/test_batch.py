@@ -105,7 +105,7 @@ def _kernel_series(sc, x0, p_ctrl, p_plant, gains, dist):
     from twinlift.engine.compile import compile_scenario, shared_signals
     from twinlift.engine.loop import run_loop
     from twinlift.engine.plants import REDUCED, new_workspace
-    from twinlift.engine.record import new_carry, record_series
+    from twinlift.engine.record import new_carry, series_recording
     from twinlift.engine.series import series_arrays
     from twinlift.events import new_event_arrays
 
@@ -114,9 +114,9 @@ def _kernel_series(sc, x0, p_ctrl, p_plant, gains, dist):
     model = prep.model._replace(p_plant=p_plant, p_ctrl=p_ctrl, gains=gains)
     sig = shared_signals(prep.xd, prep.qd, np.ascontiguousarray(dist), prep.ref_stride)
     out = series_arrays(model, n + 1)
-    k, _ = run_loop(REDUCED, record_series, model, prep.options, sig, x0.copy(), 0, n + 1,
-                    new_workspace(STATE_SIZE, np.zeros((0, STATE_SIZE))), out, new_carry(),
-                    new_event_arrays())
+    k, _ = run_loop(REDUCED, model, prep.options, sig, x0.copy(), 0, n + 1,
+                    new_workspace(STATE_SIZE, np.zeros((0, STATE_SIZE))), series_recording(out),
+                    new_carry(), new_event_arrays())
     states, _, inputs, _, tensions, errors = out[:6]
     return inputs[:k], tensions[:k], errors[:k]
 

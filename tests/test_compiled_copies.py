@@ -85,9 +85,16 @@ def _index_entries(dispatcher) -> list:
 
 
 def test_one_compiled_loop_per_plant(exercised):
-    loops = sorted(c.py_func.__qualname__ for (source, _), c in specialise._COPIES.items()
-                   if source.__name__ == "_run_loop")
-    assert loops == ["_run_loop__full", "_run_loop__reduced", "_run_loop__reduced_vehicle"]
+    """Every built-in law and both recorders ran on each plant: three loops, none per law or
+    recorder (a law registered under a new name, as tests/test_engine.py does, adds its own)."""
+    from twinlift.layout import CONTROLLER_KINDS
+
+    plants = {"reduced", "reduced_vehicle", "full"}
+    loops = {suffix for source, suffix in specialise._COPIES if source.__name__ == "_run_loop"}
+    assert plants <= loops
+    per_law = {f"{plant}_{kind}" for plant in plants for kind in (*CONTROLLER_KINDS, "baseline")}
+    per_recorder = {f"{plant}__record_{r}" for plant in plants for r in ("series", "metrics")}
+    assert not loops & (per_law | per_recorder)
 
 
 def test_one_signature_per_compiled_loop_and_row_kernel(exercised):

@@ -90,6 +90,8 @@ class Disturbance(Frozen):
     def sample(self, t: np.ndarray) -> np.ndarray:
         """All channels at times ``t``: (n, 4, 3) in the order of :data:`CHANNELS`."""
         t = np.asarray(t, dtype=float)
+        if not self.active:  # every channel zero: no per-channel arrays to stack
+            return np.zeros((t.size, len(CHANNELS), 3))
         return np.ascontiguousarray(
             np.stack([getattr(self, c).sample(t, i, self.seed) for i, c in enumerate(CHANNELS)],
                      axis=1))

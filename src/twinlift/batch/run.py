@@ -35,6 +35,7 @@ from twinlift.layout import (
     ERROR_SIZE,
     FF_EXACT,
     INT_EULER,
+    LAW_GEOMETRIC,
     P_M_Q,
     STATE_SIZE,
     V_ON,
@@ -74,7 +75,9 @@ def lanes_apply(problem: BatchProblem, arrays: BatchArrays | None = None) -> boo
     explicit Euler, exact feed-forward, no per-sample random disturbance channel and, in
     ``arrays``, no row with a vehicle); else the scenario-per-thread one."""
     model = batch_model(problem, arrays)
-    reduced = plant_for(model, problem.compiled.controller) is REDUCED
+    # the lanes kernel flies the paper's law only (its lane versions are of geometric_control)
+    reduced = (plant_for(model, problem.compiled.controller) is REDUCED
+               and problem.compiled.controller == "geometric" and model.law == LAW_GEOMETRIC)
     return (reduced and model.vehicle[V_ON] == 0.0 and problem.method == INT_EULER
             and problem.ff_mode == FF_EXACT and not problem.random_channel.any())
 

@@ -105,7 +105,10 @@ class Compiled:
     def reference_at_samples(self, n_samples: int) -> np.ndarray:
         """(n_samples, 2, 3): x_d and q̃_r at the recorded samples."""
         rows = slice(0, n_samples * self.ref_stride, self.ref_stride)
-        return np.stack([self.xd[rows, 0], self.qd[rows, 0]], axis=1)
+        out = np.empty((n_samples, 2, 3))
+        out[:, 0] = self.xd[rows, 0]
+        out[:, 1] = self.qd[rows, 0]
+        return out
 
 
 def compile_scenario(sc: Scenario, *, warn: bool = True) -> Compiled:

@@ -14,7 +14,7 @@ import numpy as np
 from twinlift.engine import driver, notice
 from twinlift.engine.compile import Compiled, initial_full_state
 from twinlift.engine.controllers import plant_for, uses_reduced_plant
-from twinlift.engine.loop import loop_for
+from twinlift.engine.loop import loop_for, run_loop
 from twinlift.engine.plants import new_workspace, queue_length
 from twinlift.engine.record import C_N_EVENTS, new_carry, series_recording
 from twinlift.events import STATUS_NAMES, decode_events, new_event_arrays
@@ -87,7 +87,8 @@ def run_series(sc, prep: Compiled, progress: bool | None, *,
                    notice.ESTIMATES.get(plant.name, notice.ESTIMATES["full"]))
 
     def run_chunk(k_start, k_stop):
-        return kernel(model, opts, sig, X, k_start, k_stop, ws, recording, carry, events)
+        return run_loop(plant, model, opts, sig, X, k_start, k_stop, ws, recording, carry,
+                        events)
 
     n_samples, status_code = driver.run_in_chunks(run_chunk, n, progress, sc.name) if n else \
         (0, 0)
