@@ -242,3 +242,21 @@ def test_batch_runs_a_baseline_like_simulate():
         one = run(sc.replace({"initial.x_r": x0[i, X_R:X_R + 3].tolist()}))
         assert table["final.e_x"].iloc[i] == pytest.approx(one.error_array[-1, 0], rel=1e-9,
                                                            abs=1e-12)
+
+
+@pytest.mark.parametrize("kind", BASELINES)
+def test_a_baseline_batch_on_the_paper_setup_flies_the_baseline(kind):
+    """Euler on the reduced plant is the lanes kernel's territory, but that kernel flies the
+    paper's law only: a baseline's batch runs the shared loop's rows, row for row equal to
+    simulate (it once took the lanes kernel and reported the geometric law's metrics)."""
+    from conftest import assert_batch_rows_equal_simulate
+    from twinlift import batch
+
+    sc = tl.Scenario.preset("paper").replace({"controller.kind": kind, "solver.duration": 2.0})
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        problem = batch.BatchProblem.from_scenario(sc)
+    assert not batch.lanes_apply(problem)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        assert_batch_rows_equal_simulate(sc, samples=2, seed=1)
