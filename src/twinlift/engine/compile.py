@@ -9,6 +9,7 @@ on top of the same projection.
 from __future__ import annotations
 
 import warnings
+from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
@@ -124,9 +125,8 @@ def compile_scenario(sc: Scenario, *, warn: bool = True) -> Compiled:
     t = np.arange(n_steps + 1) * solver.dt
     # RK4 stages need the reference and the disturbances at t + h/2 too
     ref_stride = 1 if solver.integrator_code == INT_EULER else 2
-    t_ref = np.arange(ref_stride * n_steps + 1) * (solver.dt / ref_stride)
-    xd, qd = sample_reference(sc.reference, t_ref)
-    dist = np.ascontiguousarray(sc.disturbance.sample(t_ref), dtype=float)
+    xd, qd, dist = sampled_signals(sc.reference, sc.disturbance, ref_stride, int(n_steps),
+                                   float(solver.dt))
     params, gains = sc.params.to_array(), sc.gains.to_array()
     p_ctrl = sc.controller_params.to_array()
     plant = MODELS[sc.model]
@@ -142,6 +142,38 @@ def compile_scenario(sc: Scenario, *, warn: bool = True) -> Compiled:
     signals = shared_signals(xd, qd, dist, ref_stride)
     return Compiled(x0, t, ref_stride, xd, qd, dist, params, gains, p_ctrl, model, options,
                     signals, sc.controller.kind)
+
+
+#: the signals of the last few (reference, disturbance, grid) sampled: a run of the same
+#: scenario again (other gains, another law, another recorder) reads them instead of sampling
+#: 10^4-10^5 rows again (about a quarter of a 20-s paper run outside its loop); the kernels only
+#: read them. Entries over SIGNAL_CACHE_BYTES are not kept.
+_SIGNALS: OrderedDict = OrderedDict()
+SIGNAL_CACHE_ENTRIES = 4
+SIGNAL_CACHE_BYTES = 32 * 2**20
+
+
+def sampled_signals(reference, disturbance, stride: int, n_steps: int,
+                    dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(xd, qd, dist)``: the reference (m, 5, 3) and the disturbances (m, 4, 3) on the grid
+    ``t = i dt / stride``, i = 0 .. stride n_steps (the same arrays for the same arguments,
+    from a small cache; a reference that cannot be hashed is sampled every time)."""
+    try:
+        key = (reference, disturbance, stride, n_steps, dt)
+        hash(key)
+    except TypeError:
+        key = None
+    if key is not None and key in _SIGNALS:
+        _SIGNALS.move_to_end(key)
+        return _SIGNALS[key]
+    t_ref = np.arange(stride * n_steps + 1) * (dt / stride)
+    xd, qd = sample_reference(reference, t_ref)
+    dist = np.ascontiguousarray(disturbance.sample(t_ref), dtype=float)
+    if key is not None and xd.nbytes + qd.nbytes + dist.nbytes <= SIGNAL_CACHE_BYTES:
+        _SIGNALS[key] = (xd, qd, dist)
+        while len(_SIGNALS) > SIGNAL_CACHE_ENTRIES:
+            _SIGNALS.popitem(last=False)
+    return xd, qd, dist
 
 
 def shared_signals(xd: np.ndarray, qd: np.ndarray, dist: np.ndarray, stride: int) -> Signals:

@@ -14,6 +14,7 @@ import numpy as np
 from twinlift.engine import driver, notice
 from twinlift.engine.compile import Compiled, initial_full_state
 from twinlift.engine.controllers import plant_for, uses_reduced_plant
+from twinlift.engine.heap import keep_freed_memory
 from twinlift.engine.loop import loop_for, run_loop
 from twinlift.engine.plants import new_workspace, queue_length
 from twinlift.engine.record import C_N_EVENTS, new_carry, series_recording
@@ -61,6 +62,7 @@ def run_series(sc, prep: Compiled, progress: bool | None, *,
                given: np.ndarray | None = None) -> Result:
     """Run ``sc`` (compiled as ``prep``) and return its Result; ``given`` (n, 48): replay those
     states (one per sample) instead of integrating."""
+    keep_freed_memory()  # the next run reuses this one's pages (engine/heap.py)
     model, opts, sig = prep.model, prep.options, prep.signals
     plant = plant_of(prep)
     if given is None:
