@@ -4,9 +4,13 @@ Run as ``.venv/bin/python benchmarks/bench_simulate.py`` (``make bench``).
 
 Times, for the paper scenario (10,000 explicit-Euler steps, h = 0.002 s, T = 20 s):
 
-* ``tl.simulate(sc)`` after one warm-up call, best of ``--repeats`` (>= 20) runs;
+* ``tl.simulate(sc)`` after one warm-up call, best of ``--repeats`` (>= 20) runs, and the
+  median of ``--median-of`` (7) runs of it and of the same scenario cut to 5 s, in alternation:
+  the speed-up over the baseline is the ratio of medians, and a 20-s run should cost about 4x
+  a 5-s run (the per-step cost does not grow with the run);
 * ``tl.simulate(sc, integrator="rk4")`` and ``integrator="rk4-zoh"``, the same way;
-* the NumPy baseline (benchmarks/numpy_baseline.py), best of ``--baseline-repeats`` (1-3) runs;
+* the NumPy baseline (benchmarks/numpy_baseline.py), median of ``--baseline-repeats`` (1-7)
+  runs;
 * a cold ``twinlift reproduce --out <tmpdir>`` subprocess (wall time), unless ``--quick``:
   once with the Numba on-disk cache as it is, once with an empty cache (``NUMBA_CACHE_DIR``
   pointed to a new directory, so the JIT compilation is included).
@@ -49,6 +53,16 @@ def best_time(func: Callable[[], object], repeats: int) -> tuple[float, object]:
         result = func()
         best = min(best, time.perf_counter() - start)
     return best, result
+
+
+def median_time(func: Callable[[], object], repeats: int) -> tuple[float, object]:
+    """Median wall time [s] of ``repeats`` calls, and the last result."""
+    times, result = [], None
+    for _ in range(repeats):
+        start = time.perf_counter()
+        result = func()
+        times.append(time.perf_counter() - start)
+    return float(np.median(times)), result
 
 
 def time_first_call(func: Callable[[], object]) -> tuple[float, object]:
@@ -114,9 +128,15 @@ def simulate_rows(numbers: dict, args: argparse.Namespace, n_steps: int) -> list
         (f"twinlift rk4, best of {args.repeats} [ms]", f"{1e3 * numbers['twinlift_rk4_s']:.3f}"),
         (f"twinlift rk4-zoh, best of {args.repeats} [ms]",
          f"{1e3 * numbers['twinlift_rk4-zoh_s']:.3f}"),
-        (f"NumPy baseline, best of {args.baseline_repeats} [s]",
+        (f"twinlift Euler, median of {args.median_of} [ms]",
+         f"{1e3 * numbers['twinlift_euler_median_s']:.3f}"),
+        (f"twinlift Euler, 5-s run, median of {args.median_of} [ms]",
+         f"{1e3 * numbers['twinlift_euler_5s_median_s']:.3f}"),
+        ("cost of a 20-s run / a 5-s run", f"{numbers['cost_ratio_20s_over_5s']:.2f}"),
+        (f"NumPy baseline, median of {args.baseline_repeats} [s]",
          f"{numbers['numpy_baseline_s']:.3f}"),
-        ("speed-up baseline / twinlift Euler", f"{numbers['speedup_baseline_over_twinlift']:.0f}x"),
+        ("speed-up baseline / twinlift Euler (medians)",
+         f"{numbers['speedup_baseline_over_twinlift']:.0f}x"),
         ("max |final error| deviation", f"{numbers['max_final_error_deviation']:.2e}"),
         ("max relative state deviation", f"{numbers['max_relative_state_deviation']:.2e}"),
     ]
@@ -155,8 +175,12 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--quick", action="store_true", help="skip the 'twinlift reproduce' timing")
     parser.add_argument("--repeats", type=int, default=20,
                         help="repeats of each twinlift timing (best is kept; default 20)")
-    parser.add_argument("--baseline-repeats", type=int, default=1, choices=(1, 2, 3),
-                        help="repeats of the NumPy baseline (slow; default 1)")
+    parser.add_argument("--median-of", type=int, default=7,
+                        help="runs of each median timing (default 7)")
+    parser.add_argument("--baseline-repeats", type=int, default=3, choices=range(1, 8),
+                        metavar="{1..7}",
+                        help="runs of the NumPy baseline, median kept (about 16 s each; "
+                             "default 3)")
     parser.add_argument("--json", metavar="FILE", type=Path, help="also write the numbers to FILE")
     args = parser.parse_args(argv)
     if args.repeats < 20:
@@ -181,10 +205,21 @@ def main(argv: list[str] | None = None) -> int:
         run()  # warm-up (compilation of this integrator's kernel)
         numbers[f"twinlift_{integrator}_s"], _ = best_time(run, args.repeats)
 
-    numbers["numpy_baseline_s"], baseline = best_time(numpy_baseline.run_paper_baseline,
-                                                      args.baseline_repeats)
+    short = scenario.replace({"solver.duration": 5.0})
+    tl.simulate(short)  # warm-up: the same kernel, another length
+    # medians, in alternation, so that a change of load hits both lengths alike
+    long_runs, short_runs = [], []
+    for _ in range(args.median_of):
+        long_runs.append(median_time(lambda: tl.simulate(scenario), 1)[0])
+        short_runs.append(median_time(lambda: tl.simulate(short), 1)[0])
+    numbers["twinlift_euler_median_s"] = float(np.median(long_runs))
+    numbers["twinlift_euler_5s_median_s"] = float(np.median(short_runs))
+    numbers["cost_ratio_20s_over_5s"] = (numbers["twinlift_euler_median_s"]
+                                         / numbers["twinlift_euler_5s_median_s"])
+    numbers["numpy_baseline_s"], baseline = median_time(numpy_baseline.run_paper_baseline,
+                                                        args.baseline_repeats)
     numbers["speedup_baseline_over_twinlift"] = (numbers["numpy_baseline_s"]
-                                                 / numbers["twinlift_euler_s"])
+                                                 / numbers["twinlift_euler_median_s"])
     numbers["max_final_error_deviation"] = final_error_deviation(result, baseline)
     numbers["max_relative_state_deviation"] = state_deviation(result, baseline)
 

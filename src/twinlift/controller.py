@@ -369,8 +369,8 @@ class Controller:
         interval = self.dt if self._t_prev is None else t - self._t_prev
         if abs(interval - self.dt) <= _SNAP * self.dt:
             interval = self.dt
-        self._kernel(self._pf, self._pi, self._ctrl, X, self._reference(t, reference), self._mem,
-                      self._n_history, interval, True, self._out)
+        self._call_kernel(self._pf, self._pi, self._ctrl, X, self._reference(t, reference),
+                          self._mem, self._n_history, interval, True, self._out)
         self._t_prev = t
         command = self._command(t, single, self._out)
         self._count += 1
@@ -385,11 +385,21 @@ class Controller:
         mem = self._mem if X.shape[0] == self._mem.shape[0] else np.zeros((X.shape[0], _M_SIZE))
         hist = self._n_history if mem is self._mem else np.zeros(X.shape[0], dtype=np.int64)
         # at_sample=False: only scratch slots change; the history and the rates stay
-        self._kernel(self._pf, self._pi, self._ctrl, X, self._reference(t, reference), mem, hist,
-                     self.dt, False, out)
+        self._call_kernel(self._pf, self._pi, self._ctrl, X, self._reference(t, reference), mem,
+                          hist, self.dt, False, out)
         return self._command(t, single, out)
 
     # ---------------------------------------------------------------- helpers
+    def _call_kernel(self, *args) -> None:
+        """The compiled controller on ``args``; its first call in a process compiles (or loads)
+        it first, and says so when it compiles (``twinlift.engine.notice``)."""
+        if not self._kernel.overloads:
+            from twinlift.engine import notice
+
+            notice.prepare([(self._kernel, args)], None, "the controller kernel",
+                           notice.ESTIMATES["controller"])
+        self._kernel(*args)
+
     def _rows(self, state) -> tuple[np.ndarray, bool]:
         """The state as a C-contiguous (N, n) float64 array (a view when possible), and
         whether it was a single state (n,)."""

@@ -53,6 +53,28 @@ def is_cached(kernel, sig: tuple) -> bool:
         return False
 
 
+def has_any_cached(kernel) -> bool:
+    """Whether ``kernel`` has a signature in this process or any in its on-disk cache index."""
+    if kernel.overloads:
+        return True
+    try:
+        return bool(kernel._cache._cache_file._load_index())
+    except Exception:
+        return False
+
+
+@contextlib.contextmanager
+def first_use(kernels, what: str, estimate: float, enabled: bool = True):
+    """Around a block whose calls compile ``kernels`` lazily (their arguments are not known
+    beforehand): announce the compile (:func:`announce`) when one of them is neither compiled
+    in this process nor in the cache with any signature; otherwise say nothing."""
+    if all(has_any_cached(k) for k in kernels):
+        yield
+        return
+    with announce(what, estimate, enabled):
+        yield
+
+
 def prepare(kernels, progress: bool | None, what: str, estimate: float) -> float:
     """Compile or load each ``(kernel, args)`` of ``kernels`` for those arguments, without
     running it; returns the seconds spent compiling (0.0 when everything came from a cache).

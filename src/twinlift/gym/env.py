@@ -17,6 +17,7 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 
+from twinlift.engine.notice import ESTIMATES, first_use
 from twinlift.errors import ScenarioError, did_you_mean
 from twinlift.events import event_from_code
 from twinlift.gym import _kernel as K
@@ -261,16 +262,23 @@ class TwinLiftEnv(gymnasium.Env):
         else:
             self._episode += 1
         s = self.setup
-        K.initial_into(s.x0, s.scales, self._key, self._episode, self._x)
-        self._k = 0
-        self._ended = False
-        self._ctrl.reset()
-        self._sample(self._ctrl.step(0.0, self._x))
+        with first_use((K.initial_into, K.evaluate_into), "the Gymnasium kernels",
+                       ESTIMATES["controller"]):
+            K.initial_into(s.x0, s.scales, self._key, self._episode, self._x)
+            self._k = 0
+            self._ended = False
+            self._ctrl.reset()
+            self._sample(self._ctrl.step(0.0, self._x))
         return self._obs.copy(), self._info(0)
 
     def step(self, action):
         """One control period under ``action`` (6,) N. Returns ``(obs, reward, terminated,
         truncated, info)``; ``info["event"]`` names the fatal event that ended the episode."""
+        with first_use((K.applied_into, K.tensions, K.step_fault, K.sample_fault, K.step_cost),
+                       "the Gymnasium step kernels", ESTIMATES["controller"]):
+            return self._step(action)
+
+    def _step(self, action):
         s = self.setup
         if self._ended:
             raise ScenarioError("step() outside an episode (before reset(), or after it was "

@@ -17,6 +17,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from twinlift.engine.notice import ESTIMATES, first_use
 from twinlift.errors import ScenarioError
 from twinlift.gym import _kernel as K
 from twinlift.gym.env import (
@@ -124,8 +125,11 @@ class TwinLiftVectorEnv(VectorEnv):
         self._seeded = True
         self._autoreset[mask] = False
         s = self.setup
-        K.reset_rows(mask, self._X, self._obs, self._U, self._NC, self._ERR, self._K, self._keys,
-                     self._episodes, s.x0, s.scales, s.xd, s.qd, s.p_ctrl, s.gains, s.ff_mode)
+        with first_use((K.reset_rows,), "the Gymnasium reset kernel",
+                       ESTIMATES["controller"]):
+            K.reset_rows(mask, self._X, self._obs, self._U, self._NC, self._ERR, self._K,
+                         self._keys, self._episodes, s.x0, s.scales, s.xd, s.qd, s.p_ctrl,
+                         s.gains, s.ff_mode)
         return self._obs.copy(), {"t": self._K * s.dt}
 
     def step(self, actions):
@@ -142,13 +146,15 @@ class TwinLiftVectorEnv(VectorEnv):
         terminated = np.empty(n, dtype=np.bool_)
         truncated = np.empty(n, dtype=np.bool_)
         event = np.empty(n, dtype=np.int64)
-        self._step_kernel(a, self._autoreset, self._X, self._obs, self._U, self._NC, self._ERR,
-                          self._K, self._keys, self._episodes, s.x0, s.scales, s.xd, s.qd,
-                          s.dist, s.stride, s.p_plant, s.p_ctrl, s.gains, s.ff_mode, s.method,
-                          s.dt, s.n_steps, s.residual, s.limit, s.action_ref, s.weights,
-                          s.penalty, s.min_cable_force, s.divergence_limit, s.min_separation,
-                          s.slack, s.tension_only, *self._work, reward, terminated, truncated,
-                          event)
+        with first_use((self._step_kernel,), "the Gymnasium step kernel",
+                       ESTIMATES["controller"]):
+            self._step_kernel(a, self._autoreset, self._X, self._obs, self._U, self._NC,
+                              self._ERR, self._K, self._keys, self._episodes, s.x0, s.scales,
+                              s.xd, s.qd, s.dist, s.stride, s.p_plant, s.p_ctrl, s.gains,
+                              s.ff_mode, s.method, s.dt, s.n_steps, s.residual, s.limit,
+                              s.action_ref, s.weights, s.penalty, s.min_cable_force,
+                              s.divergence_limit, s.min_separation, s.slack, s.tension_only,
+                              *self._work, reward, terminated, truncated, event)
         np.logical_or(terminated, truncated, out=self._autoreset)
         return (self._obs.copy(), reward, terminated, truncated,
                 {"t": self._K * s.dt, "event": event})
