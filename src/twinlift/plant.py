@@ -170,7 +170,7 @@ class Plant:
 
     def _vehicle_inputs(self, X: np.ndarray, command, dt: float) -> None:
         """One sample of the vehicle (``engine.plants.take_command``) into its workspace."""
-        from twinlift.engine.plants import new_workspace, queue_length, take_command
+        from twinlift.engine.plants import delay_ring, make_workspace, take_command
 
         h = self.scenario.solver.dt
         if abs(dt - h) > 1e-9 * h:
@@ -179,8 +179,8 @@ class Plant:
                                 "are built", field="dt")
         u, f, M = self._command_arrays(command)
         if self._vehicle is None:
-            self._vehicle = new_workspace(FULL_SIZE, np.zeros((0, FULL_SIZE)),
-                                          queue_length(self._model))
+            self._vehicle = make_workspace(FULL_SIZE, np.zeros((0, FULL_SIZE)),
+                                          delay_ring(self._model))
         take_command(self._model, X, u, f, M, self._vehicle)
 
     # ---------------------------------------------------------------- dynamics
@@ -205,7 +205,7 @@ class Plant:
           inside the step. Disturbances are taken at ``t``, ``t + dt/2`` and ``t + dt``.
         """
         from twinlift.engine.loop import advance_for
-        from twinlift.engine.plants import new_workspace, plant_rhs
+        from twinlift.engine.plants import make_workspace, plant_rhs
 
         if self.integrator is None:  # the scenario's own integrator, which step cannot express
             _check_step_method(self.scenario.solver.integrator)
@@ -215,7 +215,7 @@ class Plant:
                                 field="dt")
         X = self._array(state).copy()
         if self._ws is None:
-            self._ws = new_workspace(self.size, np.zeros((0, self.size)))
+            self._ws = make_workspace(self.size, np.zeros((0, self.size)))
         ws = self._ws
         if self.vehicle_on:
             self._vehicle_inputs(X, command, dt)

@@ -25,7 +25,7 @@ from scipy.integrate import solve_ivp
 from twinlift.engine import driver
 from twinlift.engine.compile import initial_full_state
 from twinlift.engine.controllers import bound_law
-from twinlift.engine.plants import closed_loop_derivative, full_retract, new_workspace
+from twinlift.engine.plants import closed_loop_derivative, full_retract, make_workspace
 from twinlift.engine.series import run_series
 from twinlift.errors import ScenarioError
 from twinlift.events import (
@@ -57,7 +57,7 @@ def simulate_stiff(sc, prep, progress=None):
                             field="controller.kind")
     solver = sc.solver
     model, opts = prep.model, prep.options
-    ws = new_workspace(FULL_SIZE, np.zeros((0, FULL_SIZE)))
+    ws = make_workspace(FULL_SIZE, np.zeros((0, FULL_SIZE)))
     X0 = initial_full_state(sc, prep)
     plant = slice(0, STATE_SIZE)
     X_full = np.zeros(FULL_SIZE)

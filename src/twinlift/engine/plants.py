@@ -134,6 +134,18 @@ def new_workspace(n_state, given, n_queue=1):
                      np.zeros(1, dtype=np.int64), np.zeros(EST_SIZE), np.zeros((2, 3, 3)))
 
 
+def make_workspace(n_state, given, n_queue=1):
+    """:func:`new_workspace` called from Python: the same arrays and types, built by NumPy.
+    Nothing to compile (the compiled function's boxing of a 21-array named tuple took 1.7 s of
+    a cold ``twinlift reproduce``); the batch rows call the compiled one."""
+    return new_workspace.py_func(n_state, given, n_queue)
+
+
+def delay_ring(model) -> int:
+    """:func:`queue_length` from Python (nothing to compile)."""
+    return queue_length.py_func(model)
+
+
 @njit(cache=True, nogil=True)
 def queue_length(model):
     """Length of the vehicle's delay ring: delay steps + 1."""

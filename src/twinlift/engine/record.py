@@ -244,7 +244,7 @@ def no_metrics():
 
 def series_recording(series: tuple) -> tuple:
     """The recording of a single run: the series arrays of :func:`record_series`."""
-    return (np.int64(REC_SERIES), series, no_metrics())
+    return (np.int64(REC_SERIES), series, no_metrics.py_func())  # from Python: no compile
 
 
 @njit(cache=True, nogil=True)

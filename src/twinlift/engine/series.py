@@ -16,7 +16,7 @@ from twinlift.engine.compile import Compiled, initial_full_state
 from twinlift.engine.controllers import plant_for, uses_reduced_plant
 from twinlift.engine.heap import keep_freed_memory
 from twinlift.engine.loop import loop_for, run_loop
-from twinlift.engine.plants import new_workspace, queue_length
+from twinlift.engine.plants import delay_ring, make_workspace
 from twinlift.engine.record import C_N_EVENTS, new_carry, series_recording
 from twinlift.events import STATUS_NAMES, decode_events, new_event_arrays
 from twinlift.layout import ERROR_SIZE, INT_REPLAY, MODEL_ELASTIC, STATE_SIZE, V_ON, V_ROTOR_ON
@@ -68,14 +68,14 @@ def run_series(sc, prep: Compiled, progress: bool | None, *,
     if given is None:
         X = initial_plant_state(sc, prep)
         n = opts.n_steps + 1
-        ws = new_workspace(X.size, np.zeros((0, X.size)), queue_length(model))
+        ws = make_workspace(X.size, np.zeros((0, X.size)), delay_ring(model))
     else:
         plant = plant_for(model, prep.controller, full=True)
         given = np.ascontiguousarray(given, dtype=float)
         n = given.shape[0]
         X = given[0].copy() if n else np.zeros(given.shape[1])
         opts = opts._replace(method=INT_REPLAY, n_steps=max(n - 1, 0))
-        ws = new_workspace(X.size, given)
+        ws = make_workspace(X.size, given)
     out = series_arrays(model, n)
     recording = series_recording(out)
     carry = new_carry()

@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from twinlift.engine.controllers import plant_for
-from twinlift.engine.plants import new_workspace, queue_length
+from twinlift.engine.plants import delay_ring, make_workspace
 from twinlift.engine.record import record_series
 from twinlift.engine.structs import Sample
 from twinlift.layout import FULL_SIZE
@@ -29,7 +29,7 @@ class NativeCommands:
     def __init__(self, prep):
         self.model, self.opts = prep.model, prep.options
         self.evaluate_plant = plant_for(prep.model, prep.controller, full=True).evaluate
-        self.ws = new_workspace(FULL_SIZE, np.zeros((0, FULL_SIZE)), queue_length(prep.model))
+        self.ws = make_workspace(FULL_SIZE, np.zeros((0, FULL_SIZE)), delay_ring(prep.model))
         self.xd, self.qd, self.stride = prep.xd, prep.qd, prep.ref_stride
         # MuJoCo applies the disturbances itself; the native slope this also forms is unused
         self.no_disturbance = np.zeros((4, 3))
