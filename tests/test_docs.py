@@ -311,13 +311,30 @@ def doc_sessions(tmp_path_factory):
 
 
 BLOCKS = runnable_blocks()
+#: documents whose blocks run in tests/test_docs_second.py: with ``--dist loadfile`` each test
+#: file runs on one worker, and all the blocks in one file were the suite's serial tail (138 s)
+SECOND = frozenset({"robustness.md", "sweeps.md", "controller.md", "vehicle.md", "mujoco.md",
+                    "elastic.md", "gym.md"})
+FIRST_BLOCKS = [b for b in BLOCKS if b.doc.name not in SECOND]
+SECOND_BLOCKS = [b for b in BLOCKS if b.doc.name in SECOND]
 
 
-@pytest.mark.parametrize("block", BLOCKS, ids=[b.id for b in BLOCKS])
+@pytest.mark.parametrize("block", FIRST_BLOCKS, ids=[b.id for b in FIRST_BLOCKS])
 def test_doc_block_runs(block: Block, doc_sessions):
+    run_doc_block(block, doc_sessions)
+
+
+def run_doc_block(block: Block, doc_sessions) -> None:
+    """Run ``block`` after the blocks before it in its document; skip it if it runs nothing."""
     skipped = doc_sessions(block.doc).run_through(block)
     if skipped and len(skipped) == _command_count(block):
         pytest.skip("; ".join(skipped))
+
+
+def test_the_two_halves_cover_every_block():
+    assert {b.id for b in FIRST_BLOCKS} | {b.id for b in SECOND_BLOCKS} == {b.id for b in BLOCKS}
+    assert not {b.id for b in FIRST_BLOCKS} & {b.id for b in SECOND_BLOCKS}
+    assert SECOND <= {d.name for d in DOCUMENTS}
 
 
 def _command_count(block: Block) -> int:

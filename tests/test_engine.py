@@ -200,14 +200,12 @@ def test_cable_state_counts_onsets_and_ends_under_the_mask(tension_only):
 
 
 @njit(cache=True)
-def _same_as_geometric(model, x, xd, qd, err, with_errors):
-    """The geometric law through another entry point: the plumbing test's control law."""
-    return geometric.geometric_control(model, x, xd, qd, err, with_errors)
-
-
-@njit(cache=True)
-def _hover_thrust(model, x, xd, qd, err, with_errors):
-    """Each quadrotor holds (m_Q + m_r/2) g straight up; every error norm reads 0."""
+def _geometric_or_hover(model, x, xd, qd, err, with_errors):
+    """The plumbing test's control law: without law data the geometric law through another
+    entry point; with ``model.ctrl`` non-empty each quadrotor holds (m_Q + m_r/2) g straight up
+    and every error norm reads 0 (one registered law: one compiled copy of the plant)."""
+    if model.ctrl.size == 0:
+        return geometric.geometric_control(model, x, xd, qd, err, with_errors)
     p = model.p_ctrl
     up = (p[0] + 0.5 * p[1]) * p[5]
     if with_errors:
@@ -217,31 +215,34 @@ def _hover_thrust(model, x, xd, qd, err, with_errors):
 
 
 def test_a_registered_control_law_runs_through_the_loop(monkeypatch):
-    """A law registered in engine.controllers runs through the same loop (bound copies of the
-    plant): the geometric law under another name gives the same bits; a hover law gives its
-    own thrust at every sample. On the reduced plant: the full plant binds a law the same way
-    (controllers.plant_for), which the baselines on the elastic plant exercise
-    (test_baselines.py, test_cooperative.py); each full-plant copy costs ~45 s of cold compile."""
+    """A law registered in engine.controllers under a new name runs through the same loop
+    (bound copies of the plant): the geometric law under another name gives the same bits; a
+    hover law gives its own thrust at every sample. On the reduced plant: the full plant binds
+    a law the same way (controllers.plant_for)."""
     import dataclasses
 
     from twinlift.engine import controllers
     from twinlift.engine.series import run_series
 
-    monkeypatch.setitem(controllers.CONTROLLERS, "same-as-geometric", (_same_as_geometric, None))
-    monkeypatch.setitem(controllers.CONTROLLERS, "hover-thrust", (_hover_thrust, None))
+    monkeypatch.setitem(controllers.CONTROLLERS, "geometric-or-hover",
+                        (_geometric_or_hover, None))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         sc = tl.Scenario.preset("paper").replace({"solver.duration": 0.5})
         prep = compile_scenario(sc)
     reference = run_series(sc, prep, False)
-    same = run_series(sc, dataclasses.replace(prep, controller="same-as-geometric"), False)
+    registered = dataclasses.replace(prep, controller="geometric-or-hover")
+    same = run_series(sc, registered, False)
     for name in ("state", "inputs", "tensions", "error_array"):
         assert np.array_equal(getattr(same, name), getattr(reference, name)), name
-    hover = run_series(sc, dataclasses.replace(prep, controller="hover-thrust"), False)
+    hover = run_series(sc, dataclasses.replace(
+        registered, model=prep.model._replace(ctrl=np.ones(1))), False)
     p = sc.controller_params.to_array()
     assert np.all(hover.inputs[:, :, 2] == (p[0] + 0.5 * p[1]) * p[5])
     assert np.all(hover.inputs[:, :, :2] == 0.0) and not np.array_equal(hover.state,
                                                                          reference.state)
+    assert controllers.plant_for(prep.model, "geometric-or-hover").name == \
+        "reduced_geometric_or_hover"
 
 
 # ------------------------------------------------------------------ reference counting stays on

@@ -22,9 +22,13 @@ SWEEP = {"samples": 2, "params": {"m_r": {"distribution": "uniform", "low": -0.1
 
 
 def full() -> None:
-    """The full plant: its loop (series and batch rows, parallel and serial) and the
-    controller kernel on its states."""
+    """The full plant: its loop (series and batch rows, parallel and serial), the adaptive
+    path (its right-hand side and the replay through the full loop) and the Gymnasium vector
+    environment's kernels (about the same compile time as :func:`reduced`)."""
+    import gymnasium
+
     import twinlift as tl
+    import twinlift.gym  # noqa: F401  (registers the environment)
     from twinlift.batch.inputs import BatchProblem, direct_arrays
     from twinlift.batch.run import run_arrays
 
@@ -34,13 +38,18 @@ def full() -> None:
     problem = BatchProblem.from_scenario(sc)
     run_arrays(problem, direct_arrays(problem, np.tile(problem.x0, (2, 1)), None, None, None),
                parallel=False)
-    controller = tl.Controller.from_scenario(sc)
-    controller.step(0.0, tl.Plant.from_scenario(sc).initial_state())
+    tl.simulate(tl.Scenario.preset("paper").replace({**SHORT, "solver.integrator": "radau"}),
+                progress=False)
+    envs = gymnasium.make_vec("twinlift/TwinLift-v0", num_envs=2)
+    envs.reset(seed=0)
+    envs.step(np.zeros(envs.action_space.shape, dtype=envs.action_space.dtype))
+    envs.close()
 
 
 def reduced() -> None:
     """The reduced plant with and without a vehicle (series and rows), the lanes kernel, the
-    controller kernel and the Gymnasium kernels."""
+    controller kernel of ``tl.Controller`` (one for every plant) and the single Gymnasium
+    environment's kernels (which run it)."""
     import gymnasium
 
     import twinlift as tl
@@ -54,11 +63,12 @@ def reduced() -> None:
     vehicle = paper.replace({"vehicle.thrust_max": 40.0, "vehicle.control_rate": 250.0})
     tl.simulate(vehicle, progress=False)
     tl.simulate_batch(vehicle.replace({"sweep": SWEEP}), progress=False)
-    tl.Controller.from_scenario(paper).step(0.0, tl.Plant.from_scenario(paper).initial_state())
-    envs = gymnasium.make_vec("twinlift/TwinLift-v0", num_envs=2)
-    envs.reset(seed=0)
-    envs.step(np.zeros(envs.action_space.shape, dtype=envs.action_space.dtype))
-    envs.close()
+    full = tl.Scenario.preset("paper-full")
+    tl.Controller.from_scenario(full).step(0.0, tl.Plant.from_scenario(full).initial_state())
+    env = gymnasium.make("twinlift/TwinLift-v0")
+    env.reset(seed=0)
+    env.step(np.zeros(env.action_space.shape, dtype=env.action_space.dtype))
+    env.close()
 
 
 GROUPS = {"full": full, "reduced": reduced}

@@ -33,6 +33,7 @@ _LAZY: dict[str, str] = {
     "InitialStateProjectedWarning": "twinlift.errors",
     "ScenarioError": "twinlift.errors",
     "StepSizeWarning": "twinlift.errors",
+    "InfeasibleSetupWarning": "twinlift.errors",
     "TwinliftWarning": "twinlift.errors",
     "Event": "twinlift.events",
     "load_result": "twinlift.result",

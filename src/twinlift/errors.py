@@ -52,6 +52,11 @@ class StepSizeWarning(TwinliftWarning):
     """
 
 
+class InfeasibleSetupWarning(TwinliftWarning):
+    """The vehicle cannot produce what the set-up needs at rest (e.g. its thrust limit is below
+    the hover share of each quadrotor); see :mod:`twinlift.feasibility`."""
+
+
 #: the longest value representation put in a message (longer ones are shortened with "...")
 MAX_VALUE_CHARS = 80
 

@@ -76,9 +76,11 @@ def simulate(scenario: Scenario, *, integrator: str | None = None, dt: float | N
              "divergence_limit": divergence_limit, "feedforward": feedforward}
     changes = {OVERRIDES[k]: v for k, v in given.items() if v is not None}
     sc = scenario.replace(changes) if changes else scenario
+    from twinlift.feasibility import warn_if_infeasible
     from twinlift.stability import check_step
 
     step_hint = check_step(sc)  # warns (StepSizeWarning) when dt exceeds the stability estimate
+    warn_if_infeasible(sc)  # warns (InfeasibleSetupWarning) when the vehicle cannot hover
 
     if engine == "mujoco":
         from twinlift.mujoco.engine import simulate_mujoco

@@ -31,6 +31,7 @@ from twinlift.engine.record import (
 )
 from twinlift.engine.structs import Signals
 from twinlift.errors import ScenarioError
+from twinlift.feasibility import warn_if_infeasible
 from twinlift.layout import (
     ERROR_SIZE,
     FF_EXACT,
@@ -273,6 +274,7 @@ def simulate_batch(scenario, samples=None, *, seed: int | None = None, spec=None
         arrays = arrays_from_samples(problem, table)
     _warn_if_projected(problem)
     check_step(scenario)  # the nominal closed loop's step-size estimate, as simulate() warns
+    warn_if_infeasible(scenario)  # the nominal vehicle's hover, as simulate() warns
     n = len(arrays)
     trace_rows = [] if traces is None else [int(r) for r in traces]
     for r in trace_rows:

@@ -154,18 +154,28 @@ def _final_error_table(summaries: dict[str, dict]) -> str:
     """The closing table: final error norms, least tension, peak |u|, one column per run."""
     names = list(summaries)
     width = max(12, *(len(n) for n in names))
-    lines = ["final errors at t = T" + "".join(f"  {n:>{width}}" for n in names)]
+    completed = all(summaries[n]["status"] == "completed" for n in names)
+    # a run that stopped early shows its errors where it stopped, and says when
+    title = "final errors at t = T" if completed else "errors at the last sample"
+    label = max(21, len(title))  # the completed table keeps its columns
+    lines = [title.ljust(label) + "".join(f"  {n:>{width}}" for n in names)]
 
     def cell(value, spec):  # a run stopped before its first sample has no numbers
         return f"  {'-':>{width}}" if value is None else f"  {value:>{width}{spec}}"
 
+    if not completed:
+        lines.append("  at t (s)".ljust(label) + "".join(cell(summaries[n]["t_final"], ".4g")
+                                                      for n in names))
+        lines.append("  status".ljust(label) + "".join(f"  {summaries[n]['status']:>{width}}"
+                                                    for n in names))
+
     for key in ERROR_NAMES:
-        lines.append(f"  |{key}|".ljust(21) + "".join(
+        lines.append(f"  |{key}|".ljust(label) + "".join(
             cell(summaries[n]["final"][key], ".3e") for n in names))
-    lines.append("  min tension (N)".ljust(21) + "".join(
+    lines.append("  min tension (N)".ljust(label) + "".join(
         cell(None if None in summaries[n]["tension_min"] else min(summaries[n]["tension_min"]),
              ".3f") for n in names))
-    lines.append("  peak |u| (N)".ljust(21) + "".join(
+    lines.append("  peak |u| (N)".ljust(label) + "".join(
         cell(None if None in summaries[n]["u_peak"] else max(summaries[n]["u_peak"]), ".3f")
         for n in names))
     return "\n".join(lines)
@@ -253,7 +263,13 @@ def cmd_scenario(args) -> int:
         for name in sorted(PRESETS):
             print(f"{name:16s} {Scenario.preset(name).description}")
     else:
+        from twinlift.feasibility import hover_margins, hover_thrust
+
         sc = load_scenario(args.file)
         print(f"{args.file}: valid scenario {sc.name!r} ({sc.model} model, "
               f"{sc.solver.integrator}, dt = {sc.solver.dt} s, T = {sc.solver.duration} s)")
+        for field, margin in hover_margins(sc).items():
+            verdict = "cannot hover" if margin < 1.0 else "thrust-to-hover ratio"
+            print(f"  {field}: {margin * hover_thrust(sc):.4g} N = {margin:.2f} x the hover "
+                  f"thrust {hover_thrust(sc):.4g} N ({verdict})")
     return EXIT_OK

@@ -5,7 +5,7 @@ machine); later runs load them from the cache in milliseconds. :func:`prepare` c
 loads) a kernel for the arguments of its first call *before* the run starts, so that
 
 * a user sees one line before a long compile (``twinlift: compiling the simulation kernels of
-  the full plant once (about 40 s); cached afterwards``) and, on a terminal, a spinner with the
+  the full plant once (about 60 s); cached afterwards``) and, on a terminal, a spinner with the
   seconds so far, then how long it took; in a log (no terminal) the two lines only, no
   carriage-return fragments;
 * the run itself, and any rate computed from its time (steps per second), no longer counts the
@@ -25,7 +25,7 @@ import threading
 import time
 
 #: measured cold compile of each kernel family on a 2-core machine (s): the message's "about"
-ESTIMATES = {"reduced": 15, "reduced_vehicle": 25, "full": 40, "batch": 10, "controller": 10}
+ESTIMATES = {"reduced": 25, "reduced_vehicle": 35, "full": 60, "batch": 15, "controller": 15}
 
 
 def signature_of(args: tuple) -> tuple:
