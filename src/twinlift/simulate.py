@@ -76,22 +76,29 @@ def simulate(scenario: Scenario, *, integrator: str | None = None, dt: float | N
              "divergence_limit": divergence_limit, "feedforward": feedforward}
     changes = {OVERRIDES[k]: v for k, v in given.items() if v is not None}
     sc = scenario.replace(changes) if changes else scenario
+    from twinlift.engine.notice import end
     from twinlift.feasibility import warn_if_infeasible
     from twinlift.stability import check_step
 
-    step_hint = check_step(sc)  # warns (StepSizeWarning) when dt exceeds the stability estimate
-    warn_if_infeasible(sc)  # warns (InfeasibleSetupWarning) when the vehicle cannot hover
+    if engine != "mujoco":  # a cold loop says so now, before the smaller compiles on its way
+        from twinlift.engine.series import announce_loop
 
-    if engine == "mujoco":
-        from twinlift.mujoco.engine import simulate_mujoco
+        announce_loop(sc, progress)
+    try:
+        step_hint = check_step(sc)  # warns (StepSizeWarning) when dt exceeds the estimate
+        warn_if_infeasible(sc)  # warns (InfeasibleSetupWarning) when the vehicle cannot hover
+        if engine == "mujoco":
+            from twinlift.mujoco.engine import simulate_mujoco
 
-        result = simulate_mujoco(sc, progress)
-    elif sc.solver.adaptive:
-        from twinlift.engine.adaptive import simulate_stiff
+            result = simulate_mujoco(sc, progress)
+        elif sc.solver.adaptive:
+            from twinlift.engine.adaptive import simulate_stiff
 
-        result = simulate_stiff(sc, compile_scenario(sc), progress)
-    else:
-        result = run_series(sc, compile_scenario(sc), progress)
+            result = simulate_stiff(sc, compile_scenario(sc), progress)
+        else:
+            result = run_series(sc, compile_scenario(sc), progress)
+    finally:
+        end()  # an early announcement whose compile did not come (a refused run, an error)
     if step_hint is not None:
         result = _with_hint(result, step_hint)
     if raise_on_failure and not result.ok:

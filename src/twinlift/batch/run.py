@@ -29,6 +29,7 @@ from twinlift.engine.record import (
     IMETRIC_SIZE,
     METRIC_SIZE,
 )
+from twinlift.engine.series import announce_loop, plant_name
 from twinlift.engine.structs import Signals
 from twinlift.errors import ScenarioError
 from twinlift.feasibility import warn_if_infeasible
@@ -240,6 +241,25 @@ def simulate_batch(scenario, samples=None, *, seed: int | None = None, spec=None
     import pandas as pd
 
     from twinlift.sampling import SweepSpec, draw_samples
+
+    # a cold loop says so now, before the smaller compiles on its way (the batch's rows call the
+    # same loop as a single run; the paper's Euler set-up takes the lanes kernel instead, which
+    # prepare_kernel announces)
+    if not (plant_name(scenario) == "reduced" and scenario.solver.integrator == "euler"
+            and scenario.controller.kind == "geometric"):
+        announce_loop(scenario, progress)
+    try:
+        return _simulate_batch(scenario, samples, seed, spec, initial_states, params,
+                               controller_params, gains, threads, traces, trace_every,
+                               settle_fraction, tolerance, window, progress, block, pd,
+                               SweepSpec, draw_samples)
+    finally:
+        notice.end()
+
+
+def _simulate_batch(scenario, samples, seed, spec, initial_states, params, controller_params,
+                    gains, threads, traces, trace_every, settle_fraction, tolerance, window,
+                    progress, block, pd, SweepSpec, draw_samples):
 
     spec_given = spec is not None or getattr(scenario, "sweep", None) is not None
     if spec is None:

@@ -101,24 +101,27 @@ def prepare(kernels, progress: bool | None, what: str, estimate: float) -> float
     with announce(what, estimate, progress is not False):
         for kernel, sig in cold:
             kernel.compile(sig)
+    end()  # an early announcement (begin_early) ends with the compile it announced
     return time.perf_counter() - started
 
 
-@contextlib.contextmanager
-def announce(what: str, estimate: float, enabled: bool = True):
-    """One line before a compile, a spinner while it runs (terminal only), one line after."""
-    if not enabled:
-        yield
-        return
+#: the announcement in progress, if any: (started, stop event, spinner thread or None)
+_ACTIVE: list = []
+
+
+def begin(what: str, estimate: float, enabled: bool = True) -> bool:
+    """Say that ``what`` compiles now (one line on stderr; a spinner on a terminal) unless an
+    announcement is already in progress; True if this call started one (:func:`end` ends it)."""
+    if not enabled or _ACTIVE:
+        return False
     stream = sys.stderr
     stream.write(f"twinlift: compiling {what} once (about {estimate:.0f} s on 2 cores); "
                  "cached afterwards\n")
     stream.flush()
     started = time.perf_counter()
     done = threading.Event()
-    tty = bool(getattr(stream, "isatty", lambda: False)())
     spinner = None
-    if tty:
+    if bool(getattr(stream, "isatty", lambda: False)()):
         def spin():
             marks = "|/-\\"
             i = 0
@@ -130,12 +133,41 @@ def announce(what: str, estimate: float, enabled: bool = True):
 
         spinner = threading.Thread(target=spin, daemon=True)
         spinner.start()
+    _ACTIVE.append((started, done, spinner))
+    return True
+
+
+def end() -> None:
+    """End the announcement in progress (the time it took on one line); nothing if none."""
+    if not _ACTIVE:
+        return
+    started, done, spinner = _ACTIVE.pop()
+    done.set()
+    stream = sys.stderr
+    if spinner is not None:
+        spinner.join()
+        stream.write("\r\033[K")
+    stream.write(f"twinlift: compiled in {time.perf_counter() - started:.1f} s\n")
+    stream.flush()
+
+
+@contextlib.contextmanager
+def announce(what: str, estimate: float, enabled: bool = True):
+    """One line before a compile, a spinner while it runs (terminal only), one line after; inside
+    an announcement already in progress (:func:`begin_early`), nothing more."""
+    started = begin(what, estimate, enabled)
     try:
         yield
     finally:
-        done.set()
-        if spinner is not None:
-            spinner.join()
-            stream.write("\r\033[K")
-        stream.write(f"twinlift: compiled in {time.perf_counter() - started:.1f} s\n")
-        stream.flush()
+        if started:
+            end()
+
+
+def begin_early(kernel, what: str, estimate: float, enabled: bool = True) -> bool:
+    """At the very start of a run: announce the compile of ``kernel`` (a run's loop) if it has
+    no signature in this process or in the cache, before the smaller functions a run compiles on
+    its way there (the scenario's first command, the reference); the caller calls :func:`end`
+    when the run has started. True if it announced."""
+    if has_any_cached(kernel):
+        return False
+    return begin(what, estimate, enabled)

@@ -23,6 +23,26 @@ from twinlift.layout import ERROR_SIZE, INT_REPLAY, MODEL_ELASTIC, STATE_SIZE, V
 from twinlift.result import Result
 
 
+def plant_name(sc) -> str:
+    """The plant a fixed-step run of ``sc`` takes (``reduced``, ``reduced_vehicle``, ``full``),
+    read from the scenario alone (before it is compiled)."""
+    if sc.solver.adaptive or sc.model != "reduced" or sc.attitude.enabled:
+        return "full"
+    vehicle = sc.vehicle.active or sc.sensors.active or sc.estimator.active
+    return "reduced_vehicle" if vehicle else "reduced"
+
+
+def announce_loop(sc, progress) -> bool:
+    """Before anything of a run of ``sc`` compiles: say so if its loop is not in the cache
+    (``notice.begin_early``; :func:`run_series` ends the announcement); True if it did."""
+    from twinlift.engine import plants
+
+    plant = {"reduced": plants.REDUCED, "reduced_vehicle": plants.REDUCED_VEHICLE,
+             "full": plants.FULL}[plant_name(sc)]
+    return notice.begin_early(loop_for(plant), f"the simulation kernels of the {plant.name} "
+                              "plant", notice.ESTIMATES[plant.name], progress is not False)
+
+
 def plant_of(prep: Compiled):
     """The plant that runs a compiled scenario (its model and control law)."""
     return plant_for(prep.model, prep.controller)
