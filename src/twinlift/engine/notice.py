@@ -87,8 +87,7 @@ def prepare(kernels, progress: bool | None, what: str, estimate: float) -> float
         if kernel.overloads:  # compiled in this process already: nothing to say (and typing
             continue          # the arguments again costs ~0.1 ms a call)
         sig = signature_of(args)
-        if not is_compiled(kernel, sig):
-            todo.append((kernel, sig, is_cached(kernel, sig)))
+        todo.append((kernel, sig, is_cached(kernel, sig)))
     if not todo:
         return 0.0
     cold = [(kernel, sig) for kernel, sig, cached in todo if not cached]
