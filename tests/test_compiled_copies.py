@@ -117,3 +117,30 @@ def test_one_signature_per_compiled_loop_and_row_kernel(exercised):
     on_disk = {name: len(_index_entries(k)) for name, k in called.items()
                if len(_index_entries(k)) > 1}
     assert on_disk == {}, "cache indices holding more than one signature"
+
+
+@pytest.mark.parametrize("changes", [{}, {"solver.integrator": "rk4"}, {"controller.kind": "lqr"},
+                                     {"controller.feedforward": "none"},
+                                     {"vehicle.thrust_max": 40.0}, {"model": "elastic"}])
+def test_the_batch_knows_its_kernel_before_it_compiles(changes):
+    """``lanes_expected`` (from the scenario, for the early compile notice) agrees with
+    ``lanes_apply`` (from the compiled problem) on the nominal rows."""
+    from twinlift.batch.inputs import BatchProblem
+    from twinlift.batch.run import lanes_apply, lanes_expected
+
+    sc = tl.Scenario.preset("paper").replace({"solver.duration": 0.1, **changes})
+    assert lanes_expected(sc) == lanes_apply(_quiet(BatchProblem.from_scenario, sc))
+
+
+@pytest.mark.parametrize("changes", [{}, {"vehicle.thrust_max": 40.0}, {"model": "elastic"},
+                                     {"attitude.enabled": True, "solver.integrator": "rk4"},
+                                     {"solver.integrator": "radau"}])
+def test_the_scenario_names_the_plant_its_compiled_model_runs(changes):
+    """The early compile notice picks the plant from the scenario; the run from its model."""
+    from twinlift.engine.compile import compile_scenario
+    from twinlift.engine.controllers import plant_for
+    from twinlift.engine.series import plant_of_scenario
+
+    sc = tl.Scenario.preset("paper").replace({"solver.duration": 0.1, **changes})
+    prep = compile_scenario(sc, warn=False)
+    assert plant_of_scenario(sc) is plant_for(prep.model, full=sc.solver.adaptive)

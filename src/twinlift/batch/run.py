@@ -84,6 +84,15 @@ def lanes_apply(problem: BatchProblem, arrays: BatchArrays | None = None) -> boo
             and problem.ff_mode == FF_EXACT and not problem.random_channel.any())
 
 
+def lanes_expected(scenario) -> bool:
+    """:func:`lanes_apply` read from the scenario alone, before it is compiled (the nominal
+    rows; a sweep's per-sample vehicles or random channels can still send a batch to the
+    loop's rows)."""
+    return (plant_name(scenario) == "reduced" and scenario.solver.integrator == "euler"
+            and scenario.controller.kind == "geometric"
+            and scenario.controller.feedforward == "exact")
+
+
 def _outputs(problem: BatchProblem, n: int, trace_rows: list[int], trace_every: int):
     """The kernel's output arrays for ``n`` rows: metrics, imetrics, trace slots, traces."""
     metrics = np.empty((n, METRIC_SIZE))
@@ -238,28 +247,26 @@ def simulate_batch(scenario, samples=None, *, seed: int | None = None, spec=None
         :data:`METRIC_COLUMNS` (definitions in the module docstring). With ``traces``, the tuple
         ``(table, BatchTraces)``.
     """
-    import pandas as pd
-
-    from twinlift.sampling import SweepSpec, draw_samples
-
     # a cold loop says so now, before the smaller compiles on its way (the batch's rows call the
     # same loop as a single run; the paper's Euler set-up takes the lanes kernel instead, which
     # prepare_kernel announces)
-    if not (plant_name(scenario) == "reduced" and scenario.solver.integrator == "euler"
-            and scenario.controller.kind == "geometric"):
+    if not lanes_expected(scenario):
         announce_loop(scenario, progress)
     try:
         return _simulate_batch(scenario, samples, seed, spec, initial_states, params,
                                controller_params, gains, threads, traces, trace_every,
-                               settle_fraction, tolerance, window, progress, block, pd,
-                               SweepSpec, draw_samples)
+                               settle_fraction, tolerance, window, progress, block)
     finally:
         notice.end()
 
 
 def _simulate_batch(scenario, samples, seed, spec, initial_states, params, controller_params,
                     gains, threads, traces, trace_every, settle_fraction, tolerance, window,
-                    progress, block, pd, SweepSpec, draw_samples):
+                    progress, block):
+    """:func:`simulate_batch` inside its compile announcement (the same arguments)."""
+    import pandas as pd
+
+    from twinlift.sampling import SweepSpec, draw_samples
 
     spec_given = spec is not None or getattr(scenario, "sweep", None) is not None
     if spec is None:

@@ -67,6 +67,14 @@ def uses_reduced_plant(model) -> bool:
     return model.plant == MODEL_REDUCED and not model.attitude_on
 
 
+def base_plant(reduced: bool, vehicle: bool) -> Plant:
+    """The plant of the built-in laws: the 24-slot reduced plant (``reduced``: the reduced model
+    without the attitude layer), with the vehicle path when ``vehicle``, else the full plant."""
+    if reduced:
+        return plants.REDUCED_VEHICLE if vehicle else plants.REDUCED
+    return plants.FULL
+
+
 def plant_for(model, kind: str = "geometric", *, full: bool = False) -> Plant:
     """The plant that runs ``model`` with the control law ``kind`` (see
     :func:`uses_reduced_plant`); ``full``: the 48-slot plant in any case (the adaptive path).
@@ -74,8 +82,7 @@ def plant_for(model, kind: str = "geometric", *, full: bool = False) -> Plant:
     A built-in ``kind`` must be the model's own law (``Model.law``): the plant flies the law the
     model names."""
     reduced = uses_reduced_plant(model) and not full
-    vehicle = bool(model.vehicle[V_ON] != 0.0)
-    base = (plants.REDUCED_VEHICLE if vehicle else plants.REDUCED) if reduced else plants.FULL
+    base = base_plant(reduced, bool(model.vehicle[V_ON] != 0.0))
     bound = bound_law(kind)
     if bound is None:
         if model.law != LAW_CODES[kind]:

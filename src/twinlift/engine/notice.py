@@ -63,16 +63,17 @@ def has_any_cached(kernel) -> bool:
         return False
 
 
-@contextlib.contextmanager
+_NOTHING = contextlib.nullcontext()  # reusable: the warm path of every step allocates nothing
+
+
 def first_use(kernels, what: str, estimate: float, enabled: bool = True):
-    """Around a block whose calls compile ``kernels`` lazily (their arguments are not known
-    beforehand): announce the compile (:func:`announce`) when one of them is neither compiled
-    in this process nor in the cache with any signature; otherwise say nothing."""
+    """A context for a block whose calls compile ``kernels`` lazily (their arguments are not
+    known beforehand): :func:`announce` when one of them is neither compiled in this process
+    nor in the cache with any signature; otherwise an empty context (an environment's step
+    enters it every call)."""
     if all(has_any_cached(k) for k in kernels):
-        yield
-        return
-    with announce(what, estimate, enabled):
-        yield
+        return _NOTHING
+    return announce(what, estimate, enabled)
 
 
 def prepare(kernels, progress: bool | None, what: str, estimate: float) -> float:

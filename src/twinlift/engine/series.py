@@ -13,7 +13,7 @@ import numpy as np
 
 from twinlift.engine import driver, notice
 from twinlift.engine.compile import Compiled, initial_full_state
-from twinlift.engine.controllers import plant_for, uses_reduced_plant
+from twinlift.engine.controllers import base_plant, plant_for, uses_reduced_plant
 from twinlift.engine.heap import keep_freed_memory
 from twinlift.engine.loop import loop_for, run_loop
 from twinlift.engine.plants import delay_ring, make_workspace
@@ -23,22 +23,23 @@ from twinlift.layout import ERROR_SIZE, INT_REPLAY, MODEL_ELASTIC, STATE_SIZE, V
 from twinlift.result import Result
 
 
+def plant_of_scenario(sc):
+    """The plant a run of ``sc`` takes (:func:`twinlift.engine.controllers.base_plant`), read
+    from the scenario alone, before it is compiled (the adaptive path replays on the full
+    plant)."""
+    reduced = sc.model == "reduced" and not sc.attitude.enabled and not sc.solver.adaptive
+    return base_plant(reduced, sc.vehicle.active or sc.sensors.active or sc.estimator.active)
+
+
 def plant_name(sc) -> str:
-    """The plant a fixed-step run of ``sc`` takes (``reduced``, ``reduced_vehicle``, ``full``),
-    read from the scenario alone (before it is compiled)."""
-    if sc.solver.adaptive or sc.model != "reduced" or sc.attitude.enabled:
-        return "full"
-    vehicle = sc.vehicle.active or sc.sensors.active or sc.estimator.active
-    return "reduced_vehicle" if vehicle else "reduced"
+    """``reduced``, ``reduced_vehicle`` or ``full``: the name of :func:`plant_of_scenario`."""
+    return plant_of_scenario(sc).name
 
 
 def announce_loop(sc, progress) -> bool:
     """Before anything of a run of ``sc`` compiles: say so if its loop is not in the cache
     (``notice.begin_early``; :func:`run_series` ends the announcement); True if it did."""
-    from twinlift.engine import plants
-
-    plant = {"reduced": plants.REDUCED, "reduced_vehicle": plants.REDUCED_VEHICLE,
-             "full": plants.FULL}[plant_name(sc)]
+    plant = plant_of_scenario(sc)
     return notice.begin_early(loop_for(plant), f"the simulation kernels of the {plant.name} "
                               "plant", notice.ESTIMATES[plant.name], progress is not False)
 
