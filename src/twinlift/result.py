@@ -65,6 +65,9 @@ class Result:
         (1 thrust magnitude, 2 tilt, 4 moment, 8 rotor speed); fractions in :meth:`summary`.
     rotor_speeds : (n, 2, 4) rad/s, optional
         ``[vehicle.rotors]``: the rotor speeds that give the applied thrust and moments.
+    applied_moments : (n, 2, 3) N m, optional
+        Attitude layer: the body moments ``M_j`` actually applied (body frame; with a vehicle
+        after its limits, delay and lag), held over the step that follows the sample.
     """
 
     scenario: Scenario
@@ -85,12 +88,13 @@ class Result:
     attitude_errors: np.ndarray | None = None
     limits: np.ndarray | None = None
     rotor_speeds: np.ndarray | None = None
+    applied_moments: np.ndarray | None = None
     _cache: dict = field(default_factory=dict, repr=False)
 
     #: series present for every run, and those only some models record
     SERIES = ("t", "state", "inputs", "tensions", "error_array", "reference_array")
     OPTIONAL_SERIES = ("plant_state", "applied_forces", "cables", "attitudes", "body_rates",
-                       "attitude_errors", "limits", "rotor_speeds")
+                       "attitude_errors", "limits", "rotor_speeds", "applied_moments")
     #: bit flags of :attr:`limits` ("rotor" only with ``[vehicle.rotors]``)
     LIMIT_FLAGS = {"thrust": 1, "tilt": 2, "moment": 4, "rotor": 8}
 
@@ -157,9 +161,23 @@ class Result:
 
         return settling_time(self.error_array, self.t, fraction)
 
+    def verdict(self, criteria=None):
+        """The success verdict of the run (:class:`twinlift.verdict.Verdict`): success, or each
+        failed criterion with its time; ``criteria`` (``SuccessCriteria``) defaults to the
+        scenario's ``[success]`` (``docs/verdict.md``)."""
+        from twinlift.verdict import result_verdict
+
+        return result_verdict(self, criteria)
+
     def summary(self) -> dict:
-        """Final and peak error norms, peak thrusts, minimum tensions, settling time, events."""
+        """Final and peak error norms, applied and commanded peak thrusts, peak applied moments,
+        largest tilts, minimum tensions, settling time, events and the success verdict."""
+        from twinlift.verdict import series_quantities, tilt_degrees
+
         empty = self.t.size == 0
+        q = series_quantities(self)
+        optional = lambda v: [None, None] if empty or not np.all(np.isfinite(v)) else \
+            [float(x) for x in v]  # noqa: E731
         return {
             "scenario": self.scenario.name,
             "model": self.scenario.model,
@@ -171,12 +189,17 @@ class Result:
             "n_samples": int(self.t.size),
             "final": {k: (None if empty else float(v[-1])) for k, v in self.errors.items()},
             "max": {k: (None if empty else float(v.max())) for k, v in self.errors.items()},
-            "u_peak": [None, None] if empty else [float(v) for v in self.thrust_norms.max(axis=0)],
+            "u_peak": optional(q["applied_peak"]),
+            "u_peak_commanded": [None, None] if empty else
+            [float(v) for v in self.thrust_norms.max(axis=0)],
+            "moment_peak": optional(q["moment_peak"]),
+            "tilt_max": optional(tilt_degrees(q["tilt_cos_min"])),
             "tension_min": [None, None] if empty else [float(v) for v in self.tensions.min(axis=0)],
             "settling_time": self.settling_time(),
             "events": [e.as_dict() for e in self.events],
             "events_dropped": self.events_dropped,
             **({} if self.limits is None else {"limited_fraction": self.limited_fraction()}),
+            "verdict": self.verdict().as_dict(),
         }
 
     def limited_fraction(self) -> dict[str, list[float]]:

@@ -58,6 +58,7 @@ from twinlift.vehicle_options import (  # noqa: F401  (SensorChannel: re-exporte
     SensorOptions,
     VehicleOptions,
 )
+from twinlift.verdict import SuccessCriteria
 
 
 class InitialState(Frozen):
@@ -257,6 +258,7 @@ class Scenario(Frozen):
     disturbance: Disturbance = Disturbance()
     solver: SolverOptions = SolverOptions()
     sweep: SweepSpec | None = None
+    success: SuccessCriteria = SuccessCriteria()
 
     @model_validator(mode="after")
     def _options_fit_together(self):

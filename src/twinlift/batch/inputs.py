@@ -63,6 +63,10 @@ class BatchProblem:
     settle_fraction: float
     tolerance: float
     window: float
+    #: the success criteria (the scenario's [success], tolerance and window as above)
+    success: object
+    #: (CRITERIA_SIZE,) the criteria as the kernels read them (engine/record.py, CR_*)
+    criteria: np.ndarray
     x0: np.ndarray  # (24,) the scenario's initial state, as given (unprojected)
     p_nominal: np.ndarray  # (6,)
     gains_nominal: np.ndarray  # (8,)
@@ -87,13 +91,19 @@ class BatchProblem:
         return self.p_nominal if self.p_ctrl_nominal is None else self.p_ctrl_nominal
 
     @classmethod
-    def from_scenario(cls, scenario, *, settle_fraction: float = 0.02, tolerance: float = 0.05,
-                      window: float = 1.0, per_sample_disturbance: bool = True) -> BatchProblem:
+    def from_scenario(cls, scenario, *, settle_fraction: float = 0.02,
+                      tolerance: float | None = None, window: float | None = None,
+                      per_sample_disturbance: bool = True) -> BatchProblem:
+        """``tolerance`` and ``window`` (None: the scenario's ``[success]``) decide both
+        ``converged`` and the verdict's tracking criterion."""
+        from twinlift.engine.record import criteria_array
         from twinlift.scenario import Scenario
 
         if not isinstance(scenario, Scenario):
             raise ScenarioError(f"scenario: expected a twinlift.Scenario, got "
                                 f"{type(scenario).__name__}", field="scenario")
+        tolerance = scenario.success.tolerance if tolerance is None else tolerance
+        window = scenario.success.window if window is None else window
         if scenario.solver.adaptive:
             raise ScenarioError(f"solver.integrator = {scenario.solver.integrator!r}: "
                                 "simulate_batch runs the fixed-step integrators (euler, "
@@ -128,7 +138,10 @@ class BatchProblem:
             min_cable_force=scenario.controller.min_cable_force,
             divergence_limit=solver.divergence_limit, min_separation=solver.min_separation,
             settle_fraction=float(settle_fraction), tolerance=float(tolerance),
-            window=float(window), x0=scenario.initial.to_array(),
+            window=float(window),
+            success=scenario.success.model_copy(update={"tolerance": float(tolerance),
+                                                        "window": float(window)}),
+            criteria=criteria_array(scenario.success, solver.dt), x0=scenario.initial.to_array(),
             p_nominal=scenario.params.to_array(), gains_nominal=scenario.gains.to_array(),
             J_r_given=scenario.params.J_r is not None, J_r_rule=scenario.params.J_r_rule,
             p_ctrl_nominal=controller.to_array(), ctrl_J_r_given=controller.J_r is not None,

@@ -117,7 +117,7 @@ def _kernel_call(problem: BatchProblem, arrays: BatchArrays, lanes: bool, parall
                         problem.dt, problem.xd, problem.qd, problem.shared_dist, problem.ff_mode,
                         problem.min_cable_force, problem.divergence_limit,
                         problem.min_separation, problem.settle_fraction, problem.tolerance,
-                        metrics, imetrics)
+                        problem.criteria, metrics, imetrics)
     model0 = batch_model(problem, arrays)
     plant = plant_for(model0, problem.compiled.controller)
     sig0 = Signals(problem.xd, problem.qd, problem.shared_dist, problem.ref_stride,
@@ -127,7 +127,8 @@ def _kernel_call(problem: BatchProblem, arrays: BatchArrays, lanes: bool, parall
                      plant_initial_states(problem, arrays), arrays.p_plant, arrays.p_ctrl,
                      arrays.gains, cable_rows(problem, arrays), arrays.vehicle,
                      arrays.sample_seed, np.ascontiguousarray(arrays.bound, dtype=float),
-                     problem.settle_fraction, problem.tolerance, trace_slot, int(trace_every),
+                     problem.settle_fraction, problem.tolerance, problem.criteria, trace_slot,
+                     int(trace_every),
                      traces, metrics, imetrics, parallel=parallel)
 
 
@@ -233,8 +234,9 @@ def simulate_batch(scenario, samples=None, *, seed: int | None = None, spec=None
     trace_every : int
         Keep every ``trace_every``-th time sample in the traces.
     settle_fraction, tolerance, window : float, optional
-        The settling fraction, the convergence tolerance and window (defaults: the spec's,
-        else 0.02, 0.05, 1.0 s).
+        The settling fraction, the convergence tolerance and window of ``converged`` and of the
+        verdict's tracking criterion (defaults: the spec's, else 0.02 and the scenario's
+        ``[success]`` tolerance and window, 0.05 and 1.0 s by default).
     progress : bool, optional
         A tqdm progress bar over blocks of scenarios (default: when there are several blocks).
     block : int
@@ -274,8 +276,9 @@ def _simulate_batch(scenario, samples, seed, spec, initial_states, params, contr
     problem = BatchProblem.from_scenario(
         scenario,
         settle_fraction=spec.settle_fraction if settle_fraction is None else settle_fraction,
-        tolerance=spec.tolerance if tolerance is None else tolerance,
-        window=spec.window if window is None else window,
+        # without a [sweep] table (or spec) of its own, the scenario's [success] decides
+        tolerance=(spec.tolerance if spec_given else None) if tolerance is None else tolerance,
+        window=(spec.window if spec_given else None) if window is None else window,
         per_sample_disturbance=spec.disturbance.seeds == "per-sample")
     direct = any(a is not None for a in (initial_states, params, controller_params, gains))
     if direct and samples is not None:

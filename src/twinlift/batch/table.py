@@ -18,16 +18,24 @@ from twinlift.engine.record import (
     I_N_NEGATIVE,
     I_N_SAMPLES,
     I_STATUS,
+    M_APPLIED_PEAK,
     M_FATAL_TIME,
     M_FATAL_VALUE,
     M_FINAL,
     M_FIRST_NEGATIVE,
+    M_LIMIT_TIME,
     M_MAX,
     M_MEAN,
+    M_MOMENT_PEAK,
     M_SETTLING,
+    M_SLACK_TIME,
     M_TENSION_MIN,
     M_THRUST_PEAK,
+    M_THRUST_TIME,
+    M_TILT_COS_MIN,
+    M_TILT_TIME,
     M_TOLERANCE_TIME,
+    M_TRACK_TIME,
 )
 from twinlift.events import (
     EVENT_KINDS,
@@ -38,6 +46,7 @@ from twinlift.layout import (
     ERROR_SIZE,
     STATE_SIZE,
 )
+from twinlift.verdict import judge, tilt_degrees
 
 if TYPE_CHECKING:
     from twinlift.batch.inputs import BatchProblem
@@ -48,7 +57,11 @@ METRIC_COLUMNS: tuple[str, ...] = (
     *(f"mean.{e}" for e in ERROR_NAMES), "tension_min.T1", "tension_min.T2", "u_peak.u1",
     "u_peak.u2", "settling_time", "tolerance_time", "fatal_time", "fatal_value",
     "first_tension_negative_time", "status", "converged", "fatal_event", "fatal_index",
-    "n_tension_negative", "n_events", "n_samples")
+    "n_tension_negative", "n_events", "n_samples",
+    # the verdict (twinlift.verdict): applied and commanded peaks, tilt, the criteria's times
+    "u_peak_commanded.u1", "u_peak_commanded.u2", "moment_peak.M1", "moment_peak.M2",
+    "tilt_max.q1", "tilt_max.q2", "tilt_time", "slack_time", "limit_time", "thrust_time",
+    "track_time", "success", "failure", "failure_time")
 
 
 @dataclass(frozen=True, eq=False)
@@ -83,8 +96,9 @@ def metrics_table(problem: BatchProblem, metrics: np.ndarray, imetrics: np.ndarr
         data[f"mean.{e}"] = metrics[:, M_MEAN + i]
     data["tension_min.T1"] = metrics[:, M_TENSION_MIN]
     data["tension_min.T2"] = metrics[:, M_TENSION_MIN + 1]
-    data["u_peak.u1"] = metrics[:, M_THRUST_PEAK]
-    data["u_peak.u2"] = metrics[:, M_THRUST_PEAK + 1]
+    # applied thrust (after a vehicle's limits; the commanded one without a vehicle)
+    data["u_peak.u1"] = metrics[:, M_APPLIED_PEAK]
+    data["u_peak.u2"] = metrics[:, M_APPLIED_PEAK + 1]
     data["settling_time"] = metrics[:, M_SETTLING]
     data["tolerance_time"] = metrics[:, M_TOLERANCE_TIME]
     data["fatal_time"] = metrics[:, M_FATAL_TIME]
@@ -106,9 +120,36 @@ def metrics_table(problem: BatchProblem, metrics: np.ndarray, imetrics: np.ndarr
     data["n_tension_negative"] = imetrics[:, I_N_NEGATIVE]
     data["n_events"] = imetrics[:, I_N_EVENTS]
     data["n_samples"] = imetrics[:, I_N_SAMPLES]
+    data.update(verdict_columns(problem, metrics, status == STATUS_COMPLETED,
+                                imetrics[:, I_N_SAMPLES]))
     if index is None:
         index = pd.RangeIndex(n, name="sample")
     return pd.DataFrame(data, index=index)
+
+
+def verdict_columns(problem: BatchProblem, metrics: np.ndarray, completed: np.ndarray,
+                    n_samples: np.ndarray) -> dict[str, np.ndarray]:
+    """The verdict's columns of the metrics table (:mod:`twinlift.verdict`)."""
+    attitude = bool(problem.compiled.model.attitude_on)
+    data: dict[str, np.ndarray] = {
+        "u_peak_commanded.u1": metrics[:, M_THRUST_PEAK],
+        "u_peak_commanded.u2": metrics[:, M_THRUST_PEAK + 1],
+        "moment_peak.M1": metrics[:, M_MOMENT_PEAK] if attitude else np.full(len(metrics), np.nan),
+        "moment_peak.M2": metrics[:, M_MOMENT_PEAK + 1] if attitude else
+        np.full(len(metrics), np.nan),
+        "tilt_max.q1": tilt_degrees(metrics[:, M_TILT_COS_MIN]),
+        "tilt_max.q2": tilt_degrees(metrics[:, M_TILT_COS_MIN + 1]),
+        "tilt_time": metrics[:, M_TILT_TIME], "slack_time": metrics[:, M_SLACK_TIME],
+        "limit_time": metrics[:, M_LIMIT_TIME], "thrust_time": metrics[:, M_THRUST_TIME],
+        "track_time": metrics[:, M_TRACK_TIME]}
+    quantities = {**data, "fatal_time": metrics[:, M_FATAL_TIME],
+                  "t_last": np.maximum(n_samples - 1, 0) * problem.dt}
+    verdict = judge(quantities, problem.success, completed=completed,
+                    duration=problem.duration)
+    data["success"] = verdict["success"]
+    data["failure"] = verdict["failure"]
+    data["failure_time"] = verdict["failure_time"]
+    return data
 
 
 def collect_traces(problem, trace_rows, blocks, every) -> BatchTraces:

@@ -7,7 +7,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from twinlift.cli.argtypes import positive_float
+from twinlift.cli.argtypes import nonnegative_float, positive_float
 from twinlift.cli.common import EXIT_BAD_INPUT, EXIT_OK, add_force_option, refuse_overwrite
 from twinlift.errors import ScenarioError
 from twinlift.layout import CONTROLLER_KINDS
@@ -45,6 +45,9 @@ def add_compare_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--seed", type=_nonnegative_int, default=0, help="seed of the batch design")
     p.add_argument("--duration", type=positive_float, default=None,
                    help="override every scenario's solver.duration, s")
+    p.add_argument("--settle-after", type=nonnegative_float, default=None,
+                   help="s; the windowed metrics (rms.*) start here (default: 5 s, or half the "
+                        "run when shorter)")
     p.add_argument("--out", type=Path, default=Path("out/compare"), help="output folder")
     add_force_option(p)
     p.add_argument("--quiet", action="store_true", help="print only the table")
@@ -96,7 +99,7 @@ def cmd_compare(args) -> int:
         kinds = parse_controllers(args.controllers)
         scenarios = _scenarios(args.scenarios, args.duration)
         comparison = run_comparison(scenarios, kinds, samples=args.samples, seed=args.seed,
-                                    progress=say)
+                                    progress=say, settle_after=args.settle_after)
     except ScenarioError as exc:
         print(f"twinlift: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -104,5 +107,11 @@ def cmd_compare(args) -> int:
         "scenarios": list(scenarios), "controllers": kinds, "samples": args.samples,
         "seed": args.seed, "duration": args.duration})
     print(markdown_table(comparison.table), end="")
-    say(f"compare.csv, compare.md, compare.json and figures (PNG) in {args.out}/")
+    if len(comparison.paired):
+        print()
+        print(f"paired differences on the same {args.samples} samples (controller − reference; "
+              "95 % intervals):")
+        print(markdown_table(comparison.paired), end="")
+    say(f"compare.csv, compare.md, compare_paired.csv, compare.json and figures (PNG) in "
+        f"{args.out}/")
     return EXIT_OK

@@ -151,7 +151,8 @@ def _fork_is_safe() -> bool:
 
 
 def _final_error_table(summaries: dict[str, dict]) -> str:
-    """The closing table: final error norms, least tension, peak |u|, one column per run."""
+    """The closing table: final error norms, least tension, peak applied |u| (and |M|), peak
+    tilt and the verdict, one column per run."""
     names = list(summaries)
     width = max(12, *(len(n) for n in names))
     completed = all(summaries[n]["status"] == "completed" for n in names)
@@ -178,6 +179,16 @@ def _final_error_table(summaries: dict[str, dict]) -> str:
     lines.append("  peak |u| (N)".ljust(label) + "".join(
         cell(None if None in summaries[n]["u_peak"] else max(summaries[n]["u_peak"]), ".3f")
         for n in names))
+    if any(summaries[n].get("moment_peak", [None])[0] is not None for n in names):
+        lines.append("  peak |M| (N m)".ljust(label) + "".join(
+            cell(None if None in summaries[n]["moment_peak"] else
+                 max(summaries[n]["moment_peak"]), ".3f") for n in names))
+    lines.append("  peak tilt (deg)".ljust(label) + "".join(
+        cell(None if None in summaries[n]["tilt_max"] else max(summaries[n]["tilt_max"]), ".1f")
+        for n in names))
+    # the verdict (docs/verdict.md): success, or the failed criteria
+    lines.append("  verdict".ljust(label) + "".join(
+        f"  {(summaries[n]['verdict']['failure'] or 'success'):>{width}}" for n in names))
     return "\n".join(lines)
 
 

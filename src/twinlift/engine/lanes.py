@@ -17,7 +17,14 @@ import numpy as np
 from numba import njit, prange
 
 from twinlift.control.geometric import control_terms
-from twinlift.engine.record import running_error, running_extremes, write_metrics
+from twinlift.engine.record import (
+    running_error,
+    running_extremes,
+    running_verdict,
+    thrust_cosine,
+    write_metrics,
+    write_verdict_metrics,
+)
 from twinlift.events import EV_NON_FINITE, STATUS_COMPLETED, STATUS_STOPPED
 from twinlift.geometry import axpy as _axpy_s
 from twinlift.geometry import cross as _cross_s
@@ -99,6 +106,8 @@ _tensions_l = lane_version(solve_tensions_disturbed)
 _accelerations_l = lane_version(_accelerations_s)
 _error_l = lane_version(running_error)
 _extremes_l = lane_version(running_extremes)
+_verdict_l = lane_version(running_verdict)
+_cosine_l = lane_version(thrust_cosine)
 _separation_l = lane_version(_quad_distance)
 _vec_l = lane_version(_vec_s)
 _cross_l = lane_version(_cross_s)
@@ -225,7 +234,13 @@ _F_UPK1 = 70
 _F_UPK2 = 71
 _F_ZMAX = 72
 _F_FVALUE = 73
-_F_ROWS = 74
+_F_COS1 = 74  # the verdict's running floats (running_verdict): cos minima, applied peaks
+_F_COS2 = 75
+_F_APK1 = 76
+_F_APK2 = 77
+_F_MPK1 = 78
+_F_MPK2 = 79
+_F_ROWS = 80
 _I_LAST = 0
 _I_LASTTOL = 1
 _I_NEV = 2
@@ -238,13 +253,18 @@ _I_SL2 = 8
 _I_ALIVE = 9
 _I_NREC = 10
 _I_FIRSTNEG = 11
-_I_ROWS = 12
+_I_TILT = 12  # the verdict's running samples: first tilt, first slack, last limited, ...
+_I_SLACK = 13
+_I_LIMIT = 14
+_I_OVER = 15
+_I_TRACK = 16
+_I_ROWS = 17
 
 
 @njit(error_model="numpy", cache=True, nogil=True)
 def _lanes_block(start, stop, x0, p_ctrl, p_plant, gains, n_steps, dt, xd, qd, shared_dist,
                  ff_mode, min_cable_force, divergence_limit, min_separation, settle_fraction,
-                 tolerance, metrics, imetrics):
+                 tolerance, criteria, metrics, imetrics):
     """Scenarios ``start .. stop−1`` (at most LANES), explicit Euler, metrics out."""
     # all per-lane state in two arrays of LANES columns (rows: _F_*, _I_*); columns beyond
     # the block's n_lanes repeat its first scenario and are never stepped
@@ -274,6 +294,17 @@ def _lanes_block(start, stop, x0, p_ctrl, p_plant, gains, n_steps, dt, xd, qd, s
         I[_I_FSTEP, i] = -1
         I[_I_FIRSTNEG, i] = -1
         I[_I_ALIVE, i] = 1
+        F[_F_COS1, i] = np.inf
+        F[_F_COS2, i] = np.inf
+        F[_F_APK1, i] = -np.inf
+        F[_F_APK2, i] = -np.inf
+        F[_F_MPK1, i] = -np.inf
+        F[_F_MPK2, i] = -np.inf
+        I[_I_TILT, i] = -1
+        I[_I_SLACK, i] = -1
+        I[_I_LIMIT, i] = -1
+        I[_I_OVER, i] = -1
+        I[_I_TRACK, i] = -1
     for k in range(n_steps + 1):
         xdk = _row5(xd, k)
         qdk = _row5(qd, k)
@@ -322,6 +353,16 @@ def _lanes_block(start, stop, x0, p_ctrl, p_plant, gains, n_steps, dt, xd, qd, s
                 rec, k, e, T_1, T_2, u_1, u_2, F[_F_TMIN1, i], F[_F_TMIN2, i], F[_F_UPK1, i],
                 F[_F_UPK2, i], F[_F_ZMAX, i], I[_I_LAST, i], I[_I_LASTTOL, i], settle_fraction,
                 tolerance)
+            # the verdict (record.verdict_inputs on the reduced plant: the thrust is applied as
+            # commanded, no moments, no vehicle limits)
+            (F[_F_COS1, i], F[_F_COS2, i], I[_I_TILT, i], I[_I_SLACK, i], F[_F_APK1, i],
+             F[_F_APK2, i], F[_F_MPK1, i], F[_F_MPK2, i], I[_I_LIMIT, i], I[_I_OVER, i],
+             I[_I_TRACK, i]) = _verdict_l(
+                rec, k, criteria, tolerance, e, _cosine_l(u_1[0], u_1[1], u_1[2]),
+                _cosine_l(u_2[0], u_2[1], u_2[2]), T_1, T_2, _norm_l(u_1), _norm_l(u_2), 0.0,
+                0.0, False, F[_F_COS1, i], F[_F_COS2, i], I[_I_TILT, i], I[_I_SLACK, i],
+                F[_F_APK1, i], F[_F_APK2, i], F[_F_MPK1, i], F[_F_MPK2, i], I[_I_LIMIT, i],
+                I[_I_OVER, i], I[_I_TRACK, i])
             old_nrec = I[_I_NREC, i]
             I[_I_NREC, i] = (k + 1) if rec else old_nrec
             # taut-cable validity: onsets and ends of T_j < 0 (the one loop's events)
@@ -376,29 +417,34 @@ def _lanes_block(start, stop, x0, p_ctrl, p_plant, gains, n_steps, dt, xd, qd, s
                       I[_I_FSTEP, i], I[_I_FINDEX, i], F[_F_FVALUE, i],
                       np.float64(I[_I_FIRSTNEG, i]) * dt, status, I[_I_NNEG, i], I[_I_NEV, i],
                       metrics[start + i], imetrics[start + i])
+        running = np.array((F[_F_COS1, i], F[_F_COS2, i], np.float64(I[_I_TILT, i]),
+                            np.float64(I[_I_SLACK, i]), F[_F_APK1, i], F[_F_APK2, i],
+                            F[_F_MPK1, i], F[_F_MPK2, i], np.float64(I[_I_LIMIT, i]),
+                            np.float64(I[_I_OVER, i]), np.float64(I[_I_TRACK, i])))
+        write_verdict_metrics(I[_I_NREC, i], running, dt, metrics[start + i])
 
 
 @njit(cache=True, nogil=True, parallel=True)
 def lanes_kernel_parallel(x0, p_ctrl, p_plant, gains, n_steps, dt, xd, qd, shared_dist, ff_mode,
                           min_cable_force, divergence_limit, min_separation, settle_fraction,
-                          tolerance, metrics, imetrics):
+                          tolerance, criteria, metrics, imetrics):
     """The Euler fast path over all (N, ·) inputs: blocks of LANES scenarios, in parallel."""
     n = x0.shape[0]
     n_blocks = (n + LANES - 1) // LANES
     for b in prange(n_blocks):
         _lanes_block(b * LANES, min(n, (b + 1) * LANES), x0, p_ctrl, p_plant, gains, n_steps, dt,
                      xd, qd, shared_dist, ff_mode, min_cable_force, divergence_limit,
-                     min_separation, settle_fraction, tolerance, metrics, imetrics)
+                     min_separation, settle_fraction, tolerance, criteria, metrics, imetrics)
 
 
 @njit(cache=True, nogil=True)
 def lanes_kernel_serial(x0, p_ctrl, p_plant, gains, n_steps, dt, xd, qd, shared_dist, ff_mode,
                         min_cable_force, divergence_limit, min_separation, settle_fraction,
-                        tolerance, metrics, imetrics):
+                        tolerance, criteria, metrics, imetrics):
     """The same on the calling thread."""
     n = x0.shape[0]
     n_blocks = (n + LANES - 1) // LANES
     for b in range(n_blocks):
         _lanes_block(b * LANES, min(n, (b + 1) * LANES), x0, p_ctrl, p_plant, gains, n_steps, dt,
                      xd, qd, shared_dist, ff_mode, min_cable_force, divergence_limit,
-                     min_separation, settle_fraction, tolerance, metrics, imetrics)
+                     min_separation, settle_fraction, tolerance, criteria, metrics, imetrics)

@@ -258,8 +258,8 @@ def _run_loop(model, opts, sig, X, k_start, k_stop, ws, out, carry, events):
 
 
 def _row(model0, opts, sig0, i, X0, p_plant, p_ctrl, gains, cable, vehicle, sample_seed,
-         bound, settle_fraction, tolerance, trace_slot, trace_every, tr_state, tr_err,
-         tr_tension, tr_thrust, metrics, imetrics):
+         bound, settle_fraction, tolerance, criteria, trace_slot, trace_every, tr_state,
+         tr_err, tr_tension, tr_thrust, metrics, imetrics):
     m = model0
     model = Model(m.plant, m.attitude_on, m.tension_only, p_plant[i], p_ctrl[i], gains[i],
                   m.ff_mode, cable[i, 0], cable[i, 1], m.att, m.J_Q, m.ctrl, vehicle[i], m.law)
@@ -278,7 +278,7 @@ def _row(model0, opts, sig0, i, X0, p_plant, p_ctrl, gains, cable, vehicle, samp
     s = slot if slot >= 0 else 0
     acc = new_accumulator()
     out = metrics_recording(acc, settle_fraction, tolerance, np.int64(every), tr_state[s],
-                            tr_err[s], tr_tension[s], tr_thrust[s])
+                            tr_err[s], tr_tension[s], tr_thrust[s], criteria)
     # int64 arguments, not the literal 0: the loop has the signature of a single run's call
     # (one compiled copy serves both; tests/test_compiled_copies.py)
     _, status = metrics_loop(model, opts, sig, X, np.int64(0), np.int64(opts.n_steps + 1), ws,
@@ -287,22 +287,22 @@ def _row(model0, opts, sig0, i, X0, p_plant, p_ctrl, gains, cable, vehicle, samp
 
 
 def _rows_parallel(model0, opts, sig0, X0, p_plant, p_ctrl, gains, cable, vehicle, sample_seed,
-                   bound, settle_fraction, tolerance, trace_slot, trace_every, tr_state, tr_err,
-                   tr_tension, tr_thrust, metrics, imetrics):
+                   bound, settle_fraction, tolerance, criteria, trace_slot, trace_every, tr_state,
+                   tr_err, tr_tension, tr_thrust, metrics, imetrics):
     for i in prange(X0.shape[0]):
         # the row index as int64, as in _rows_serial (a prange index is uint64): one _row
         row_kernel(model0, opts, sig0, np.int64(i), X0, p_plant, p_ctrl, gains, cable, vehicle,
-                   sample_seed, bound, settle_fraction, tolerance, trace_slot, trace_every,
-                   tr_state, tr_err, tr_tension, tr_thrust, metrics, imetrics)
+                   sample_seed, bound, settle_fraction, tolerance, criteria, trace_slot,
+                   trace_every, tr_state, tr_err, tr_tension, tr_thrust, metrics, imetrics)
 
 
 def _rows_serial(model0, opts, sig0, X0, p_plant, p_ctrl, gains, cable, vehicle, sample_seed,
-                 bound, settle_fraction, tolerance, trace_slot, trace_every, tr_state, tr_err,
-                 tr_tension, tr_thrust, metrics, imetrics):
+                 bound, settle_fraction, tolerance, criteria, trace_slot, trace_every, tr_state,
+                 tr_err, tr_tension, tr_thrust, metrics, imetrics):
     for i in range(X0.shape[0]):
         row_kernel(model0, opts, sig0, i, X0, p_plant, p_ctrl, gains, cable, vehicle,
-                   sample_seed, bound, settle_fraction, tolerance, trace_slot, trace_every,
-                   tr_state, tr_err, tr_tension, tr_thrust, metrics, imetrics)
+                   sample_seed, bound, settle_fraction, tolerance, criteria, trace_slot,
+                   trace_every, tr_state, tr_err, tr_tension, tr_thrust, metrics, imetrics)
 
 
 # =============================================================================================
@@ -354,18 +354,18 @@ def _rows_kernel(plant, parallel):
 
 
 def rows_call(plant, model0, opts, sig0, X0, p_plant, p_ctrl, gains, cable, vehicle,
-              sample_seed, bound, settle_fraction, tolerance, trace_slot, trace_every, traces,
-              metrics, imetrics, *, parallel=True):
+              sample_seed, bound, settle_fraction, tolerance, criteria, trace_slot, trace_every,
+              traces, metrics, imetrics, *, parallel=True):
     """``(kernel, args)``: the compiled rows kernel of :func:`run_rows` and the arguments it
     is called with (``twinlift.engine.notice.prepare`` compiles it for them first)."""
     return _rows_kernel(plant, parallel), (
         model0, opts, sig0, X0, p_plant, p_ctrl, gains, cable, vehicle, sample_seed, bound,
-        float(settle_fraction), float(tolerance), trace_slot, int(trace_every), *traces,
-        metrics, imetrics)
+        float(settle_fraction), float(tolerance), criteria, trace_slot, int(trace_every),
+        *traces, metrics, imetrics)
 
 
 def run_rows(plant, model0, opts, sig0, X0, p_plant, p_ctrl, gains, cable, vehicle, sample_seed,
-             bound, settle_fraction, tolerance, trace_slot, trace_every, traces, metrics,
+             bound, settle_fraction, tolerance, criteria, trace_slot, trace_every, traces, metrics,
              imetrics, *, parallel=True):
     """Every row ``i`` of the (N, ·) inputs through the loop of ``plant`` with the metrics
     recorder (parallel over rows on Numba threads, or on the calling thread).
@@ -377,6 +377,7 @@ def run_rows(plant, model0, opts, sig0, X0, p_plant, p_ctrl, gains, cable, vehic
     needs ``model0.vehicle[V_ON] = 1``). Each row is computed by one thread from its own
     inputs, so the bits do not depend on the threads."""
     kernel, args = rows_call(plant, model0, opts, sig0, X0, p_plant, p_ctrl, gains, cable,
-                             vehicle, sample_seed, bound, settle_fraction, tolerance, trace_slot,
-                             trace_every, traces, metrics, imetrics, parallel=parallel)
+                             vehicle, sample_seed, bound, settle_fraction, tolerance, criteria,
+                             trace_slot, trace_every, traces, metrics, imetrics,
+                             parallel=parallel)
     kernel(*args)

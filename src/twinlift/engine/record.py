@@ -30,6 +30,7 @@ from twinlift.geometry import norm, store, vec
 from twinlift.guards import largest_error
 from twinlift.layout import (
     CMD_SATURATED,
+    ERROR_NAMES,
     ERROR_SIZE,
     F_OMEGA_1,
     F_R_1,
@@ -39,6 +40,7 @@ from twinlift.layout import (
     V_ROTOR_ON,
 )
 from twinlift.metrics import error_magnitude, settling_update
+from twinlift.verdict import taut_step
 
 # --- the loop's carry: what one chunk hands to the next (float64 slots) ----------------------
 C_SLACK_1 = 0  # 1.0 while cable 1 is slack / its predicted tension negative
@@ -77,13 +79,13 @@ def record_series(out, k, model, X, sample, ws):
     """Sample k into the series ``out`` = (states (n, 24), plant_states (n, 24), inputs (n, 2, 3),
     applied (n, 2, 3), tensions (n, 2), errors (n, 8), cables (n, 2, 2), attitudes
     (n, 2, 3, 3), body_rates (n, 2, 3), attitude_errors (n, 2, 2), limits (n, 2),
-    rotor_speeds (n, 2, 4)); the plant states and cables are written for the elastic plant
-    only, the applied forces with the attitude layer or a vehicle, the attitudes, rates and
-    their errors for the attitude layer only, the flags of the active vehicle limits with a
-    vehicle only, the rotor speeds (rad/s) of the applied thrust and moments with
-    ``[vehicle.rotors]`` only."""
+    rotor_speeds (n, 2, 4), moments (n, 2, 3)); the plant states and cables are written for
+    the elastic plant only, the applied forces with the attitude layer or a vehicle, the
+    attitudes, rates, their errors and the applied body moments (N m) for the attitude layer
+    only, the flags of the active vehicle limits with a vehicle only, the rotor speeds (rad/s)
+    of the applied thrust and moments with ``[vehicle.rotors]`` only."""
     (states, plant_states, inputs, applied, tensions, errors, cables, attitudes, body_rates,
-     attitude_errors, limits, rotor_speeds) = out
+     attitude_errors, limits, rotor_speeds, moments) = out
     state = measured_state(model, X, ws)
     for n in range(STATE_SIZE):  # element loops: a slice assignment checks for overlap
         states[k, n] = state[n]
@@ -109,6 +111,7 @@ def record_series(out, k, model, X, sample, ws):
         for j in range(2):
             for c in range(3):
                 applied[k, j, c] = ws.forces[j, c]
+                moments[k, j, c] = ws.moments[j, c]
             base = F_R_1 + 12 * j
             for r in range(3):  # element copies: no array view, no temporaries
                 for c in range(3):
@@ -133,7 +136,36 @@ A_THRUST_PEAK = 26  # 2
 A_Z_MAX = 28  # running max of |z| (settling)
 A_LAST_ABOVE = 29  # last sample with |z| above the settling threshold, -1: none
 A_LAST_ABOVE_TOL = 30  # last sample with an error norm above the tolerance, -1: none
-ACC_SIZE = 31
+# the quantities of the success verdict (twinlift.verdict), in the order of running_verdict
+A_TILT_COS_MIN = 31  # 2: the smallest cos(tilt) of each quadrotor (largest tilt)
+A_TILT_FIRST = 33  # first sample tilted beyond the bound, -1: none
+A_SLACK_FIRST = 34  # first sample from the taut-after step with a tension <= 0, -1: none
+A_APPLIED_PEAK = 35  # 2: largest applied thrust |f_j| (N)
+A_MOMENT_PEAK = 37  # 2: largest applied body moment |M_j| (N m; 0 without the attitude layer)
+A_LIMIT_LAST = 39  # last sample with a vehicle limit active, -1: none
+A_THRUST_FIRST = 40  # first sample with an applied thrust above the criteria's bound, -1: none
+A_TRACK_LAST = 41  # last sample with a judged payload error above the tolerance, -1: none
+ACC_SIZE = 42
+VERDICT_SLOTS = 11  # A_TILT_COS_MIN .. A_TRACK_LAST
+
+# --- the criteria of the verdict as the kernels read them: a (CRITERIA_SIZE,) float array ----
+CR_COS_TILT = 0  # cos of the tilt bound
+CR_TAUT_STEP = 1  # first sample at which a cable must be taut
+CR_THRUST_MAX = 2  # N; applied thrust bound (inf: none)
+CR_TRACK = 3  # 8: 1.0 for each error norm the tracking criterion judges
+CRITERIA_SIZE = 11
+
+
+def criteria_array(criteria, dt: float) -> np.ndarray:
+    """The (CRITERIA_SIZE,) array of :class:`twinlift.verdict.SuccessCriteria` ``criteria``
+    that the batch kernels read, for the plant step ``dt`` (s)."""
+    out = np.zeros(CRITERIA_SIZE)
+    out[CR_COS_TILT] = math.cos(math.radians(criteria.tilt_max))
+    out[CR_TAUT_STEP] = taut_step(criteria.taut_after, dt)
+    out[CR_THRUST_MAX] = math.inf if criteria.thrust_max is None else criteria.thrust_max
+    for i, name in enumerate(ERROR_NAMES):
+        out[CR_TRACK + i] = 1.0 if name in criteria.errors else 0.0
+    return out
 
 
 @njit(cache=True, nogil=True)
@@ -150,6 +182,17 @@ def new_accumulator():
     acc[A_Z_MAX] = 0.0
     acc[A_LAST_ABOVE] = -1.0
     acc[A_LAST_ABOVE_TOL] = -1.0
+    acc[A_TILT_COS_MIN] = np.inf
+    acc[A_TILT_COS_MIN + 1] = np.inf
+    acc[A_TILT_FIRST] = -1.0
+    acc[A_SLACK_FIRST] = -1.0
+    acc[A_APPLIED_PEAK] = -np.inf
+    acc[A_APPLIED_PEAK + 1] = -np.inf
+    acc[A_MOMENT_PEAK] = -np.inf
+    acc[A_MOMENT_PEAK + 1] = -np.inf
+    acc[A_LIMIT_LAST] = -1.0
+    acc[A_THRUST_FIRST] = -1.0
+    acc[A_TRACK_LAST] = -1.0
     return acc
 
 
@@ -189,11 +232,83 @@ def running_extremes(rec, k, err, T_1, T_2, u_1, u_2, tension_min_1, tension_min
 
 
 @njit(cache=True, nogil=True, inline="always")
+def thrust_cosine(f_x, f_y, f_z):
+    """cos of the angle between a thrust vector (N) and e3 (1.0 for a zero vector)."""
+    size = np.sqrt(f_x * f_x + f_y * f_y + f_z * f_z)
+    return f_z / size if size > 0.0 else 1.0
+
+
+@njit(cache=True, nogil=True, inline="always")
+def running_verdict(rec, k, criteria, tolerance, err, cos_1, cos_2, T_1, T_2, f_1, f_2, m_1,
+                    m_2, limited, cos_min_1, cos_min_2, tilt_first, slack_first, applied_1,
+                    applied_2, moment_1, moment_2, limit_last, thrust_first, track_last):
+    """Sample k into the running quantities of the success verdict (:mod:`twinlift.verdict`),
+    where ``rec`` (selects, as :func:`running_error`).
+
+    ``criteria`` (CRITERIA_SIZE,) the bounds (``CR_*``); ``cos_j`` cos of quadrotor j's tilt
+    (its thrust axis from e3); ``T_j`` tensions (N); ``f_j`` applied thrusts (N); ``m_j``
+    applied moments (N m); ``limited`` whether a vehicle limit is active. Returns the new
+    (cos minima, first tilt beyond the bound, first slack cable from the taut-after step,
+    applied thrust and moment peaks, last limited sample, first thrust beyond its bound, last
+    sample with a judged error above ``tolerance``); samples are int64, -1: none.
+    """
+    tilted = (cos_1 < criteria[CR_COS_TILT]) | (cos_2 < criteria[CR_COS_TILT])
+    slack = (k >= criteria[CR_TAUT_STEP]) & ((T_1 <= 0.0) | (T_2 <= 0.0))
+    over = (f_1 > criteria[CR_THRUST_MAX]) | (f_2 > criteria[CR_THRUST_MAX])
+    tracked = 0.0
+    for i in range(8):
+        e = err[i] if criteria[CR_TRACK + i] != 0.0 else 0.0
+        tracked = e if e > tracked else tracked
+    return (cos_1 if (rec & (cos_1 < cos_min_1)) else cos_min_1,
+            cos_2 if (rec & (cos_2 < cos_min_2)) else cos_min_2,
+            k if (rec & tilted & (tilt_first < 0)) else tilt_first,
+            k if (rec & slack & (slack_first < 0)) else slack_first,
+            f_1 if (rec & (f_1 > applied_1)) else applied_1,
+            f_2 if (rec & (f_2 > applied_2)) else applied_2,
+            m_1 if (rec & (m_1 > moment_1)) else moment_1,
+            m_2 if (rec & (m_2 > moment_2)) else moment_2,
+            k if (rec & limited) else limit_last,
+            k if (rec & over & (thrust_first < 0)) else thrust_first,
+            k if (rec & (tracked > tolerance)) else track_last)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def sample_tilt_cosines(model, X):
+    """cos of each quadrotor's tilt at the sample: ``(R_j)_{33}`` with the attitude layer,
+    else the applied thrust's direction (``ws.forces``, filled by the plant) — see
+    :func:`verdict_inputs`."""
+    base = F_R_1 + 8
+    return X[base], X[base + 12]
+
+
+@njit(cache=True, nogil=True, inline="always")
+def verdict_inputs(model, X, ws):
+    """``(cos_1, cos_2, f_1, f_2, m_1, m_2, limited)`` of the sample for :func:`running_verdict`:
+    tilt cosines, applied thrusts (N), applied moments (N m), any vehicle limit active."""
+    f1 = ws.forces[0]
+    f2 = ws.forces[1]
+    cos_1 = thrust_cosine(f1[0], f1[1], f1[2])
+    cos_2 = thrust_cosine(f2[0], f2[1], f2[2])
+    m_1 = 0.0
+    m_2 = 0.0
+    if model.attitude_on:
+        cos_1, cos_2 = sample_tilt_cosines(model, X)
+        m_1 = norm(vec(ws.moments[0], 0))
+        m_2 = norm(vec(ws.moments[1], 0))
+    limited = False
+    if model.vehicle[V_ON] != 0.0:
+        limited = (ws.act_state[2, 0, CMD_SATURATED] != 0.0) | \
+            (ws.act_state[2, 1, CMD_SATURATED] != 0.0)
+    return (cos_1, cos_2, norm(vec(f1, 0)), norm(vec(f2, 0)), m_1, m_2, limited)
+
+
+@njit(cache=True, nogil=True, inline="always")
 def record_metrics(out, k, model, X, sample, ws):
     """Sample k into the running metrics ``out`` = (acc (ACC_SIZE,), settle_fraction,
     tolerance, trace_every (0: no traces), trace_state (m, 24), trace_errors (m, 8),
-    trace_tensions (m, 2), trace_thrust (m, 2))."""
-    acc, settle_fraction, tolerance, trace_every, tr_state, tr_err, tr_tension, tr_thrust = out
+    trace_tensions (m, 2), trace_thrust (m, 2), criteria (CRITERIA_SIZE,))."""
+    (acc, settle_fraction, tolerance, trace_every, tr_state, tr_err, tr_tension, tr_thrust,
+     criteria) = out
     err = ws.err
     for i in range(ERROR_SIZE):
         acc[A_FINAL + i], acc[A_MAX + i], acc[A_SUM + i] = running_error(
@@ -208,6 +323,20 @@ def record_metrics(out, k, model, X, sample, ws):
         tolerance)
     acc[A_LAST_ABOVE] = last_above
     acc[A_LAST_ABOVE_TOL] = last_above_tol
+    cos_1, cos_2, f_1, f_2, m_1, m_2, limited = verdict_inputs(model, X, ws)
+    (acc[A_TILT_COS_MIN], acc[A_TILT_COS_MIN + 1], tilt_first, slack_first,
+     acc[A_APPLIED_PEAK], acc[A_APPLIED_PEAK + 1], acc[A_MOMENT_PEAK], acc[A_MOMENT_PEAK + 1],
+     limit_last, thrust_first, track_last) = running_verdict(
+        True, k, criteria, tolerance, err, cos_1, cos_2, T_1, T_2, f_1, f_2, m_1, m_2, limited,
+        acc[A_TILT_COS_MIN], acc[A_TILT_COS_MIN + 1], np.int64(acc[A_TILT_FIRST]),
+        np.int64(acc[A_SLACK_FIRST]), acc[A_APPLIED_PEAK], acc[A_APPLIED_PEAK + 1],
+        acc[A_MOMENT_PEAK], acc[A_MOMENT_PEAK + 1], np.int64(acc[A_LIMIT_LAST]),
+        np.int64(acc[A_THRUST_FIRST]), np.int64(acc[A_TRACK_LAST]))
+    acc[A_TILT_FIRST] = tilt_first
+    acc[A_SLACK_FIRST] = slack_first
+    acc[A_LIMIT_LAST] = limit_last
+    acc[A_THRUST_FIRST] = thrust_first
+    acc[A_TRACK_LAST] = track_last
     if trace_every > 0 and k % trace_every == 0:
         row = k // trace_every
         state = measured_state(model, X, ws)
@@ -232,14 +361,14 @@ def no_series():
     return (np.empty((0, STATE_SIZE)), np.empty((0, STATE_SIZE)), np.empty((0, 2, 3)),
             np.empty((0, 2, 3)), np.empty((0, 2)), np.empty((0, ERROR_SIZE)),
             np.empty((0, 2, 2)), np.empty((0, 2, 3, 3)), np.empty((0, 2, 3)),
-            np.empty((0, 2, 2)), np.empty((0, 2)), np.empty((0, 2, 4)))
+            np.empty((0, 2, 2)), np.empty((0, 2)), np.empty((0, 2, 4)), np.empty((0, 2, 3)))
 
 
 @njit(cache=True, nogil=True)
 def no_metrics():
     """The metrics part of a recording that keeps none (no accumulator, no traces)."""
     return (np.empty(0), 0.0, 0.0, np.int64(0), np.empty((0, STATE_SIZE)),
-            np.empty((0, ERROR_SIZE)), np.empty((0, 2)), np.empty((0, 2)))
+            np.empty((0, ERROR_SIZE)), np.empty((0, 2)), np.empty((0, 2)), np.empty(0))
 
 
 def series_recording(series: tuple) -> tuple:
@@ -249,12 +378,12 @@ def series_recording(series: tuple) -> tuple:
 
 @njit(cache=True, nogil=True)
 def metrics_recording(acc, settle_fraction, tolerance, trace_every, tr_state, tr_err,
-                      tr_tension, tr_thrust):
+                      tr_tension, tr_thrust, criteria):
     """The recording of a batch row: the running metrics of :func:`record_metrics`."""
     # np.int64: a bare global would be typed as a literal, another signature of the loop
     return (np.int64(REC_METRICS), no_series(),
             (acc, settle_fraction, tolerance, trace_every, tr_state, tr_err, tr_tension,
-             tr_thrust))
+             tr_thrust, criteria))
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -278,7 +407,16 @@ M_TOLERANCE_TIME = 29  # s, NaN if never
 M_FATAL_TIME = 30  # s, NaN if none
 M_FATAL_VALUE = 31
 M_FIRST_NEGATIVE = 32  # s, NaN if none
-METRIC_SIZE = 33
+# the verdict's quantities (write_verdict_metrics; times in s, NaN: never)
+M_TILT_COS_MIN = 33  # 2: smallest cos(tilt) of each quadrotor
+M_TILT_TIME = 35  # first time tilted beyond the bound
+M_SLACK_TIME = 36  # first time from taut_after with a tension <= 0
+M_APPLIED_PEAK = 37  # 2: largest applied thrust (N)
+M_MOMENT_PEAK = 39  # 2: largest applied body moment (N m)
+M_LIMIT_TIME = 41  # last time a vehicle limit was active
+M_THRUST_TIME = 42  # first time an applied thrust exceeded the criteria's bound
+M_TRACK_TIME = 43  # last time a judged payload error was above the tolerance
+METRIC_SIZE = 44
 I_STATUS = 0
 I_N_SAMPLES = 1
 I_FATAL_CODE = 2  # 0: none
@@ -321,6 +459,22 @@ def write_metrics(n, final, err_max, err_sum, tension_min_1, tension_min_2, thru
 
 
 @njit(cache=True, nogil=True)
+def write_verdict_metrics(n, running, dt, metrics):
+    """The verdict's running quantities ``running`` (VERDICT_SLOTS,) in the order of
+    :func:`running_verdict` -> their metric slots (shared by both batch kernels)."""
+    metrics[M_TILT_COS_MIN] = running[0] if n > 0 else np.nan
+    metrics[M_TILT_COS_MIN + 1] = running[1] if n > 0 else np.nan
+    metrics[M_APPLIED_PEAK] = running[4] if n > 0 else np.nan
+    metrics[M_APPLIED_PEAK + 1] = running[5] if n > 0 else np.nan
+    metrics[M_MOMENT_PEAK] = running[6] if n > 0 else np.nan
+    metrics[M_MOMENT_PEAK + 1] = running[7] if n > 0 else np.nan
+    for slot, i in ((M_TILT_TIME, 2), (M_SLACK_TIME, 3), (M_LIMIT_TIME, 8),
+                    (M_THRUST_TIME, 9), (M_TRACK_TIME, 10)):
+        step = np.int64(running[i])
+        metrics[slot] = np.float64(step) * dt if step >= 0 else np.nan
+
+
+@njit(cache=True, nogil=True)
 def finish_metrics(acc, carry, dt, status, metrics, imetrics):
     """The accumulator of :func:`record_metrics` and the loop's carry -> one metrics row."""
     n_negative = np.int64(carry[C_N_NEGATIVE])
@@ -333,3 +487,5 @@ def finish_metrics(acc, carry, dt, status, metrics, imetrics):
                   np.int64(carry[C_FATAL_STEP]), np.int64(carry[C_FATAL_INDEX]),
                   carry[C_FATAL_VALUE], first_negative, status, n_negative,
                   np.int64(carry[C_N_EVENTS]), metrics, imetrics)
+    write_verdict_metrics(np.int64(carry[C_N_RECORDED]),
+                          acc[A_TILT_COS_MIN:A_TILT_COS_MIN + VERDICT_SLOTS], dt, metrics)

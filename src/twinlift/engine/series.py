@@ -66,7 +66,8 @@ def series_arrays(model, n: int) -> tuple:
     return (np.empty((n, STATE_SIZE)), np.empty((elastic, STATE_SIZE)), np.empty((n, 2, 3)),
             np.empty((applied, 2, 3)), np.empty((n, 2)), np.empty((n, ERROR_SIZE)),
             np.empty((elastic, 2, 2)), np.empty((attitude, 2, 3, 3)), np.empty((attitude, 2, 3)),
-            np.empty((attitude, 2, 2)), np.empty((vehicle, 2)), np.empty((rotors, 2, 4)))
+            np.empty((attitude, 2, 2)), np.empty((vehicle, 2)), np.empty((rotors, 2, 4)),
+            np.empty((attitude, 2, 3)))
 
 
 def has_vehicle(model) -> bool:
@@ -128,7 +129,7 @@ def series_result(sc, prep: Compiled, out: tuple, n_samples: int, status: str,
     n_events = int(carry[C_N_EVENTS])
     decoded = decode_events(*events, n_events, prep.options.dt)
     (states, plant_states, inputs, applied, tensions, errors, cables, attitudes, body_rates,
-     attitude_errors, limits, rotor_speeds) = out
+     attitude_errors, limits, rotor_speeds, moments) = out
     elastic = model.plant == MODEL_ELASTIC
     attitude = model.attitude_on
     vehicle = has_vehicle(model)
@@ -151,4 +152,5 @@ def series_result(sc, prep: Compiled, out: tuple, n_samples: int, status: str,
         attitude_errors=attitude_errors[:n_samples] if attitude else None,
         limits=limits[:n_samples] if vehicle else None,
         rotor_speeds=rotor_speeds[:n_samples] if has_rotors(model) else None,
+        applied_moments=moments[:n_samples] if attitude else None,
     )

@@ -25,6 +25,7 @@ Only for some models (absent otherwise):
     /limits          (n, 2)       vehicle: bit flags of the active limits (1 thrust, 2 tilt,
                                   4 moment, 8 rotor speed)
     /rotor_speeds    (n, 2, 4)    rad/s, vehicle.rotors: speeds of the applied thrust and moments
+    /applied_moments (n, 2, 3) N m  attitude layer: the body moments M_j applied
 """
 
 from __future__ import annotations
@@ -59,6 +60,8 @@ OPTIONAL_SERIES = {
                     "8 rotor speed)"),
     "rotor_speeds": ("rad/s", "vehicle.rotors: the rotor speeds of the applied thrust and "
                               "moments, rotors in the order of docs/vehicle.md"),
+    "applied_moments": ("N m", "attitude layer: body moments M_j applied (vehicle: after its "
+                               "limits, delay and lag), body frame"),
 }
 ERROR_UNITS = {"e_x": "m", "e_v": "m/s", "e_qr": "1", "e_wr": "rad/s", "e_q1": "1",
                "e_w1": "rad/s", "e_q2": "1", "e_w2": "rad/s"}

@@ -412,7 +412,7 @@ class _Loop:
         """Sample k into the series (the layout of ``engine.record.record_series``)."""
 
         (states, plant_states, inputs, applied, tensions, errors, cables, attitudes, body_rates,
-         attitude_errors, *_) = self.out  # no vehicle here: no limits, no rotor speeds
+         attitude_errors, _, _, moments) = self.out  # no vehicle here: no limits, no rotors
         X = self.X
         measure(self.measure_model, X, self.xm, self.cables)
         states[k] = self.xm
@@ -423,6 +423,7 @@ class _Loop:
         cables[k] = self.system.cables()
         if self.model.attitude_on:
             applied[k] = command.force
+            moments[k] = command.M
             for j in range(2):
                 base = F_R_1 + 12 * j
                 attitudes[k, j] = X[base:base + 9].reshape(3, 3)
