@@ -210,8 +210,9 @@ def simulate_batch(scenario, samples=None, *, seed: int | None = None, spec=None
     Parameters
     ----------
     scenario : Scenario
-        Reduced model, no attitude layer. Shared by all samples: reference, integrator, step,
-        horizon, controller options, deterministic disturbances.
+        Any model (reduced, elastic, tension-only, attitude layer, vehicle), a fixed-step
+        integrator. Shared by all samples: reference, integrator, step, horizon, controller
+        options, deterministic disturbances.
     samples : int or pandas.DataFrame, optional
         A number of samples to draw from ``spec`` (default: the scenario's ``[sweep]`` table)
         with ``seed``, or a table of samples (columns of :mod:`twinlift.sampling`), e.g. the one
