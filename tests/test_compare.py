@@ -42,11 +42,62 @@ def test_compare_metrics_are_those_of_the_nominal_run(small):
         warnings.simplefilter("ignore")
         r = tl.simulate(small["paper"].replace({"controller.kind": "decoupled"}))
     row = table.iloc[0]
-    assert row["rms.e_x"] == pytest.approx(np.sqrt(np.mean(r.errors["e_x"] ** 2)))
-    assert row["u_peak"] == pytest.approx(r.thrust_norms.max())
+    late = r.t >= row["settle_after"] - 1e-12
+    assert row["settle_after"] == 0.5  # half the 1-s run: shorter than the 5 s default
+    assert row["rms.e_x"] == pytest.approx(np.sqrt(np.mean(r.errors["e_x"][late] ** 2)))
+    assert row["rms.e_x.run"] == pytest.approx(np.sqrt(np.mean(r.errors["e_x"] ** 2)))
+    assert row["u_peak"] == pytest.approx(r.thrust_norms.max())  # applied = commanded here
     assert row["tension_min"] == pytest.approx(r.tensions.min())
-    assert row["final.max"] == pytest.approx(r.error_array[-1].max())
-    assert row["robust.samples"] == 0 and np.isnan(row["robust.converged"])
+    assert bool(row["success"]) == r.verdict().success and row["failure"] == r.verdict().failure
+    hover = (r.scenario.params.m_Q + 0.5 * r.scenario.params.m_r) * r.scenario.params.g
+    squared = ((r.inputs - np.array([0.0, 0.0, hover])) ** 2).sum(axis=(1, 2))
+    assert row["effort"] == pytest.approx(
+        np.sum(0.5 * (squared[1:] + squared[:-1]) * np.diff(r.t)) / r.t[-1])
+    assert np.isnan(row["M_peak"])  # no attitude layer, no moments
+    assert row["robust.samples"] == 0 and np.isnan(row["robust.success"])
+
+
+def test_every_column_is_design_independent():
+    """No column measures a controller's own targets: neither the cable errors (against one
+    design's desired cable states) nor |z| (which holds them)."""
+    for column in METRICS:
+        assert not any(key in column for key in ("e_q1", "e_q2", "e_w1", "e_w2", "final.max",
+                                                 "settling_time")), column
+
+
+def test_the_wilson_interval_is_scipys():
+    from scipy.stats import binomtest
+
+    from twinlift.verdict import wilson_interval
+
+    for k, n in ((0, 32), (22, 32), (32, 32), (1, 3), (7, 256)):
+        ci = binomtest(k, n).proportion_ci(confidence_level=0.95, method="wilson")
+        assert wilson_interval(k, n) == pytest.approx((ci.low, ci.high), abs=1e-12)
+
+
+def test_paired_differences_pair_the_same_samples():
+    from twinlift.analysis.compare import paired_differences
+
+    index = pd.RangeIndex(6, name="sample")
+    base = pd.DataFrame({"status": ["completed"] * 6, "final.e_x": [1.0, 2, 3, 4, 5, 6],
+                         "success": [True, True, False, True, False, True]}, index=index)
+    other = base.assign(**{"final.e_x": base["final.e_x"] + [0.1, 0.3, 0.2, 0.1, 0.3, 0.2],
+                           "success": [True, False, False, True, True, True]})
+    paired = paired_differences({("s", "a"): base, ("s", "b"): other}).set_index("metric")
+    e = paired.loc["final.e_x"]
+    d = np.array([0.1, 0.3, 0.2, 0.1, 0.3, 0.2])
+    assert e["controller"] == "b" and e["reference"] == "a" and e["n"] == 6
+    assert e["mean_difference"] == pytest.approx(d.mean())
+    from scipy import stats
+
+    half = stats.t.ppf(0.975, 5) * d.std(ddof=1) / np.sqrt(6)
+    assert (e["ci_lo"], e["ci_hi"]) == pytest.approx((d.mean() - half, d.mean() + half))
+    # an unpaired comparison of the same numbers would be far wider: the pairing matters
+    assert e["ci_hi"] - e["ci_lo"] < 0.1 * np.ptp(base["final.e_x"])
+    assert paired.loc["success", "mean_difference"] == pytest.approx(0.0)
+    shuffled = other.set_axis(pd.RangeIndex(1, 7, name="sample"))
+    with pytest.raises(ScenarioError, match="different samples"):
+        paired_differences({("s", "a"): base, ("s", "b"): shuffled})
 
 
 @pytest.mark.parametrize("text, message", [
@@ -65,10 +116,12 @@ def test_cli_writes_the_tables_and_refuses_to_overwrite(tmp_path, capsys):
     printed = capsys.readouterr().out
     assert printed.startswith("| scenario | controller |")
     for name in ("compare.csv", "compare.md", "compare.json", "compare_errors.png",
-                 "compare_bars.png"):
+                 "compare_bars.png", "compare_pareto.png", "compare_paired.csv"):
         assert (out / name).stat().st_size > 0, name
     data = json.loads((out / "compare.json").read_text())
     assert data["controllers"] == ["geometric", "decoupled"] and len(data["rows"]) == 2
+    assert [p["controller"] for p in data["paired"]] == ["decoupled", "decoupled"]
+    assert "paired differences on the same 2 samples" in printed
     assert pd.read_csv(out / "compare.csv")["controller"].tolist() == ["geometric", "decoupled"]
     assert main(argv) == 2
     err = capsys.readouterr().err.strip().splitlines()

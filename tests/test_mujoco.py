@@ -282,7 +282,8 @@ def test_closed_loop_result_has_the_native_series(paper_full_pair):
     native, mj, _ = paper_full_pair
     tolerance = {"state": 1e-6, "inputs": 1e-5, "tensions": 1e-3, "error_array": 1e-6,
                  "reference_array": 0.0, "plant_state": 1e-6, "applied_forces": 1e-5,
-                 "cables": 1e-6, "attitudes": 1e-6, "body_rates": 1e-3, "attitude_errors": 1e-4}
+                 "cables": 1e-6, "attitudes": 1e-6, "body_rates": 1e-3, "attitude_errors": 1e-4,
+                 "applied_moments": 1e-4}
     for name in tl.Result.SERIES + tl.Result.OPTIONAL_SERIES:
         a, b = getattr(native, name), getattr(mj, name)
         assert (a is None) == (b is None), name

@@ -67,6 +67,12 @@ def test_in_process_sweep_writes_everything(in_process):
     assert attrs["status"] == "completed" and attrs["samples"] == 24
     summary = json.loads((out / "sweep.json").read_text())
     assert summary["samples_done"] == 24 and 0.0 <= summary["fraction_converged"] <= 1.0
+    # the verdict, with its Wilson interval and the count of each failed criterion
+    success = table["success"].to_numpy(bool)
+    assert summary["n_success"] == int(success.sum())
+    lo, hi = summary["success_interval"]
+    assert lo <= summary["fraction_success"] <= hi
+    assert sum(summary["failures"].values()) >= int((~success).sum())
     assert set(summary["final_error_quantiles"]) == set(ERROR_NAMES)
     assert len(summary["worst"]) == 5
     for name in ("convergence_vs_cable_angle.png", "convergence_vs_parameter.png",

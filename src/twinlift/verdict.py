@@ -184,6 +184,30 @@ def verdict_of(columns: dict, i: int = 0) -> Verdict:
     return Verdict(bool(columns["success"][i]), fails)
 
 
+def wilson_interval(successes: int, n: int, confidence: float = 0.95) -> tuple[float, float]:
+    """The Wilson score interval ``(low, high)`` of a binomial proportion ``successes/n``
+    (``(nan, nan)`` for n = 0); equals SciPy's ``binomtest(...).proportion_ci("wilson")``."""
+    from statistics import NormalDist
+
+    if n == 0:
+        return math.nan, math.nan
+    z = NormalDist().inv_cdf(0.5 + confidence / 2.0)
+    p = successes / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def failure_counts(failure) -> dict[str, int]:
+    """How many rows failed each criterion (a row can fail several), from a ``failure``
+    column of ``+``-joined reasons; the criteria in the order of :data:`REASONS`."""
+    counts = dict.fromkeys(REASONS, 0)
+    for text in failure:
+        for reason in str(text).split("+") if text else ():
+            counts[reason] += 1
+    return {k: v for k, v in counts.items() if v}
+
+
 def tilt_degrees(cos_min) -> np.ndarray:
     """Largest tilt (deg) from the smallest cos(tilt) (NaN stays NaN)."""
     return np.degrees(np.arccos(np.clip(np.asarray(cos_min, dtype=float), -1.0, 1.0)))

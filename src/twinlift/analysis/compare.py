@@ -57,6 +57,7 @@ import numpy as np
 
 from twinlift.errors import ScenarioError
 from twinlift.layout import CONTROLLER_KINDS
+from twinlift.verdict import wilson_interval
 
 #: the study's default controllers, in table order
 DEFAULT_CONTROLLERS: tuple[str, ...] = CONTROLLER_KINDS
@@ -191,19 +192,6 @@ def _settle_after(scenario, given: float | None) -> float:
     if given is not None:
         return float(given)
     return min(SETTLE_AFTER, 0.5 * scenario.solver.n_steps * scenario.solver.dt)
-
-
-def wilson_interval(successes: int, n: int, confidence: float = 0.95) -> tuple[float, float]:
-    """The Wilson score interval of a binomial proportion (``(nan, nan)`` for n = 0)."""
-    from scipy.stats import norm
-
-    if n == 0:
-        return float("nan"), float("nan")
-    z = float(norm.ppf(0.5 + confidence / 2.0))
-    phat = successes / n
-    centre = (phat + z * z / (2 * n)) / (1 + z * z / n)
-    half = z * math.sqrt(phat * (1 - phat) / n + z * z / (4 * n * n)) / (1 + z * z / n)
-    return max(0.0, centre - half), min(1.0, centre + half)
 
 
 def _robust_batch(scenario, spec, samples: int, seed: int):

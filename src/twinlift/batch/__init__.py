@@ -54,8 +54,19 @@ Metric definitions (columns)
 ``converged``
     the run completed (no fatal event) **and** ``tolerance_time ≤ T − window``: every error norm
     stayed within ``tolerance`` during the final ``window`` seconds;
-``tension_min.T1/T2``, ``u_peak.u1/u2``
-    minimum tension and peak thrust norm (N) over the recorded samples;
+``tension_min.T1/T2``, ``u_peak.u1/u2``, ``u_peak_commanded.u1/u2``
+    minimum tension and peak **applied** thrust norm (N; after a vehicle's limits, delay and lag,
+    ``|f_j R_j e3|`` with the attitude layer), and the peak commanded ``|u_j|``;
+``moment_peak.M1/M2``, ``tilt_max.q1/q2``
+    peak applied body moment norm (N m; NaN without the attitude layer) and the largest tilt of
+    each quadrotor's thrust axis from the vertical (deg);
+``success``, ``failure``, ``failure_time``
+    the verdict of :mod:`twinlift.verdict` (``docs/verdict.md``): whether every criterion of the
+    scenario's ``[success]`` held, the failed ones joined by ``+`` and the earliest failure time;
+    from ``tilt_time`` (first sample beyond ``tilt_max``), ``slack_time`` (first tension ≤ 0 from
+    ``taut_after``), ``limit_time`` (last sample with a vehicle limit active), ``thrust_time``
+    (first applied thrust above ``thrust_max``) and ``track_time`` (last sample with a judged
+    error above the tolerance), all in s, NaN: never;
 ``status``, ``fatal_event``, ``fatal_time``, ``fatal_index``, ``fatal_value``
     ``completed``/``stopped`` and the event that stopped the run (kind names of
     :mod:`twinlift.events`);

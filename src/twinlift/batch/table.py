@@ -147,7 +147,11 @@ def verdict_columns(problem: BatchProblem, metrics: np.ndarray, completed: np.nd
     verdict = judge(quantities, problem.success, completed=completed,
                     duration=problem.duration)
     data["success"] = verdict["success"]
-    data["failure"] = verdict["failure"]
+    # categorical, as status: the same dtype in memory and read back from sweep.h5
+    import pandas as pd
+
+    failure = verdict["failure"]
+    data["failure"] = pd.Categorical(failure, categories=sorted(set(failure.tolist())))
     data["failure_time"] = verdict["failure_time"]
     return data
 

@@ -72,6 +72,11 @@ def _print_summary(summary: dict, out: Path, quiet: bool) -> None:
     if summary.get("fatal_events"):
         line += " (" + ", ".join(f"{k}: {v}" for k, v in summary["fatal_events"].items()) + ")"
     print(line)
+    if "fraction_success" in summary:  # the verdict, with its interval and reasons
+        lo, hi = summary["success_interval"]
+        reasons = ", ".join(f"{k}: {v}" for k, v in summary["failures"].items())
+        print(f"succeeded: {100 * summary['fraction_success']:.1f}% (95 % interval "
+              f"{100 * lo:.1f}-{100 * hi:.1f}%)" + (f"; failed on {reasons}" if reasons else ""))
     if quiet:
         return
     q = summary["final_error_quantiles"]

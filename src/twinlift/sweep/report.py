@@ -16,6 +16,7 @@ import numpy as np
 
 from twinlift.batch import sample_scenario
 from twinlift.layout import ERROR_NAMES
+from twinlift.verdict import failure_counts, wilson_interval
 
 QUANTILES = (0.05, 0.25, 0.5, 0.75, 0.95, 0.99)
 
@@ -50,6 +51,12 @@ def summarize(table, problem, scenario) -> dict:
     converged = table["converged"].to_numpy(bool)
     out["fraction_converged"] = float(converged.mean())
     out["n_converged"] = int(converged.sum())
+    if "success" in table:  # the verdict (docs/verdict.md), with its 95 % Wilson interval
+        success = table["success"].to_numpy(bool)
+        out["fraction_success"] = float(success.mean())
+        out["n_success"] = int(success.sum())
+        out["success_interval"] = list(wilson_interval(int(success.sum()), n))
+        out["failures"] = failure_counts(table["failure"])
     out["n_stopped"] = int((table["status"] == "stopped").sum())
     out["fatal_events"] = {str(k): int(v) for k, v in
                            table["fatal_event"].value_counts().items() if str(k) and v}
