@@ -122,6 +122,8 @@ def write_worst(scenario, table, out: Path, k: int) -> list[dict]:
         path.write_text(one.to_toml())
         entries.append({
             "sample": index, "status": str(row["status"]), "converged": bool(row["converged"]),
+            **({"success": bool(row["success"]), "failure": str(row["failure"])}
+               if "success" in row else {}),
             "final_error_magnitude": _finite_or_none(magnitude[pos]),
             "fatal_event": str(row["fatal_event"]) or None,
             "fatal_time": _finite_or_none(row["fatal_time"]),
@@ -136,18 +138,26 @@ def write_worst(scenario, table, out: Path, k: int) -> list[dict]:
 
 
 def sweep_figures(table, problem, scenario, out: Path) -> list[Path]:
-    """Convergence vs initial cable-angle error and vs parameter error; settling histogram."""
+    """Success vs initial cable-angle error and vs parameter error (final ``|e_x|`` in m; the
+    verdict's success, converged-but-failed and not converged drawn apart; the fraction that
+    succeeded per bin with its Wilson interval); settling histogram."""
     from matplotlib.figure import Figure
 
     paths = []
     converged = table["converged"].to_numpy(bool)
-    magnitude = final_error_magnitude(table)
+    success = table["success"].to_numpy(bool) if "success" in table else converged
+    # the payload's own error (m): design-independent, unlike |z|, which mixes units and holds
+    # the cable errors of one design
+    final_e_x = table["final.e_x"].to_numpy(float)
     angle_cols = [c for c in table.columns if c.startswith("initial.cable_angle_")]
 
     def scatter(ax, x, label):
-        ax.scatter(x[converged], magnitude[converged], s=6, c="tab:blue", label="converged")
-        ax.scatter(x[~converged], np.where(np.isfinite(magnitude[~converged]),
-                                           magnitude[~converged], np.nan),
+        failed_converged = converged & ~success
+        lost = ~converged & ~success
+        ax.scatter(x[success], final_e_x[success], s=6, c="tab:blue", label="succeeded")
+        ax.scatter(x[failed_converged], final_e_x[failed_converged], s=10, c="tab:orange",
+                   marker="^", label="converged but failed (tilt, slack, ...)")
+        ax.scatter(x[lost], np.where(np.isfinite(final_e_x[lost]), final_e_x[lost], np.nan),
                    s=10, c="tab:red", marker="x", label="not converged")
         ax.set_xlabel(label)
         ax.set_yscale("log")
@@ -155,14 +165,18 @@ def sweep_figures(table, problem, scenario, out: Path) -> list[Path]:
         edges = np.linspace(np.nanmin(x), np.nanmax(x), 11)
         if edges[-1] > edges[0]:
             which = np.clip(np.digitize(x, edges) - 1, 0, 9)
-            frac = [converged[which == b].mean() if np.any(which == b) else np.nan
-                    for b in range(10)]
+            counts = [(int(success[which == b].sum()), int((which == b).sum()))
+                      for b in range(10)]
+            frac = np.array([k / n if n else np.nan for k, n in counts])
+            bounds = np.array([wilson_interval(k, n) for k, n in counts])
+            centres = 0.5 * (edges[1:] + edges[:-1])
             twin = ax.twinx()
-            twin.plot(0.5 * (edges[1:] + edges[:-1]), frac, "k.-", lw=1,
-                      label="fraction converged (10 bins, right axis)")
+            twin.errorbar(centres, frac, yerr=[frac - bounds[:, 0], bounds[:, 1] - frac],
+                          fmt="k.-", lw=1, capsize=2,
+                          label="fraction succeeded, 95 % interval (10 bins, right axis)")
             twin.set_ylim(-0.05, 1.05)
-            twin.set_ylabel("fraction converged")
-            return ax.get_legend_handles_labels()[0] + twin.get_lines()
+            twin.set_ylabel("fraction succeeded")
+            return ax.get_legend_handles_labels()[0] + twin.get_legend_handles_labels()[0]
         return ax.get_legend_handles_labels()[0]
 
     if angle_cols:
@@ -170,10 +184,10 @@ def sweep_figures(table, problem, scenario, out: Path) -> list[Path]:
         fig = Figure(figsize=(6.4, 4.2), layout="constrained")
         ax = fig.add_subplot()
         handles = scatter(ax, angle, "initial cable-angle error, max over cables (deg)")
-        ax.set_ylabel("final error |z(T)|")
+        ax.set_ylabel("final payload position error |e_x(T)| (m)")
         fig.legend(handles=handles, loc="outside lower center", ncol=3, fontsize=8,
                    frameon=False)
-        ax.set_title(f"{scenario.name}: convergence vs initial cable-angle error")
+        ax.set_title(f"{scenario.name}: success vs initial cable-angle error")
         paths.append(out / "convergence_vs_cable_angle.png")
         fig.savefig(paths[-1], dpi=120, bbox_inches="tight")
     param_cols = [c for c in table.columns if c.startswith(("params.", "gains."))]
@@ -192,11 +206,11 @@ def sweep_figures(table, problem, scenario, out: Path) -> list[Path]:
             rel = 100.0 * (table[column].to_numpy(float) / nominal - 1.0)
             handles = scatter(ax, rel, f"{column}: error vs nominal (%)")
             if i % cols == 0:
-                ax.set_ylabel("final error |z(T)|")
+                ax.set_ylabel("final |e_x(T)| (m)")
         fig.legend(handles=handles, loc="outside lower center", ncol=3, fontsize=8,
                    frameon=False)
         # the note on its own line: one panel is narrower than the title
-        fig.suptitle(f"{scenario.name}: convergence vs parameter error"
+        fig.suptitle(f"{scenario.name}: success vs parameter error"
                      + ("\n(params: plant only, the controller keeps the nominal values)"
                         if any(c.startswith("params.") and f"controller.{c}" not in table
                                for c in param_cols) else ""), fontsize=10)
