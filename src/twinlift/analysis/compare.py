@@ -407,7 +407,8 @@ def plot_bars(table, path: Path) -> None:
                 lo = np.array([float(rows["robust.success_lo"].get(s, np.nan)) for s in scen])
                 hi = np.array([float(rows["robust.success_hi"].get(s, np.nan)) for s in scen])
                 ok = finite & np.isfinite(lo)
-                ax.errorbar(x[ok], values[ok], yerr=[values[ok] - lo[ok], hi[ok] - values[ok]],
+                ax.errorbar(x[ok], values[ok], yerr=[np.maximum(values[ok] - lo[ok], 0.0),
+                                                     np.maximum(hi[ok] - values[ok], 0.0)],
                             fmt="none", ecolor="k", capsize=2, lw=0.8)
             bottom = ax.get_ylim()[0] if log else 0.0
             for xi in x[~finite]:

@@ -171,7 +171,8 @@ def sweep_figures(table, problem, scenario, out: Path) -> list[Path]:
             bounds = np.array([wilson_interval(k, n) for k, n in counts])
             centres = 0.5 * (edges[1:] + edges[:-1])
             twin = ax.twinx()
-            twin.errorbar(centres, frac, yerr=[frac - bounds[:, 0], bounds[:, 1] - frac],
+            twin.errorbar(centres, frac, yerr=[np.maximum(frac - bounds[:, 0], 0.0),
+                                               np.maximum(bounds[:, 1] - frac, 0.0)],
                           fmt="k.-", lw=1, capsize=2,
                           label="fraction succeeded, 95 % interval (10 bins, right axis)")
             twin.set_ylim(-0.05, 1.05)
