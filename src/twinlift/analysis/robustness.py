@@ -1,30 +1,55 @@
-"""How much of a real vehicle the controller survives: tracking error and limits, knob by knob.
+"""How much of a real vehicle the controller survives: success probabilities, thresholds and
+tracking error, knob by knob (and two knobs at once).
 
 :func:`robustness_study` varies one knob of the vehicle at a time around the scenario
 (``docs/vehicle.md``), everything else as the scenario has it:
 
 ``motor_time_constant`` (s), ``delay`` (s)
-    larger is harder; the threshold is the **largest** value at which the loop converges;
+    larger is harder;
 ``control_rate`` (Hz)
-    lower is harder; the threshold is the **smallest** rate (bisected over the control period
-    in whole plant steps);
+    lower is harder (the control period in whole plant steps);
 ``thrust_max`` (N)
-    lower is harder; the threshold is the **smallest** limit (also given as a multiple of the
-    hover thrust ``(m_Q + m_r/2) g`` of each quadrotor);
+    lower is harder (also given as a multiple of the hover thrust ``(m_Q + m_r/2) g`` of each
+    quadrotor);
 ``noise`` (SI, rad)
     the standard deviation of white noise on every measured channel (or, when the scenario has
     ``[sensors]``, the factor on its deviations); larger is harder.
 
-For each knob a batch runs the grid of ``points`` values for each noise seed (the curve: the
-time-averaged, the final and the largest ``|e_x|``, and ``converged``, all columns of
-:func:`twinlift.simulate_batch`); then the threshold is bisected from the grid's bracket (the
-last converging value before the first one that does not), several points per batch, until
-the bracket is narrower than ``rel_tol`` of the value (one plant step for the discrete knobs).
-"Converges" is the batch's criterion: completed without a fatal event, and every error norm
-within ``tolerance`` during the final ``window`` seconds. Thresholds are found per seed; their
-spread over the seeds is reported (and is zero when nothing in the run is random). The rows of
-a batch are independent (bit for bit the same in any batch size or thread count), so the
-thresholds do not depend on how the batches are cut.
+For each knob:
+
+1. **Scan.** A batch runs the whole grid of ``points`` values (``spacing``: ``"linear"``,
+   ``"log"``, or ``"auto"``: log when the range spans more than a decade; a range that starts
+   at 0 keeps 0 and spaces the other points geometrically from 1/1000 of the hardest value)
+   for every noise seed.
+2. **Refine.** Every bracket of neighbouring values whose success differs for some seed is
+   bisected (``per_batch`` interior points per bracket, all brackets and seeds in one batch),
+   and so are the brackets that this creates, until each is narrower than ``rel_tol`` of the
+   value (one plant step for the discrete knobs) or ``max_iterations`` batches ran. A bracket
+   in which some seed goes from failure to success in the harder direction is a
+   **non-monotone region** (:attr:`KnobResult.non_monotone`). A change of success hidden
+   between two values that agree is not seen: the grid sets the resolution of the search.
+3. **Probabilities.** At each value run, the success probability over the seeds and its
+   Wilson score interval (:func:`wilson_interval`). Without noise nothing in a run is random
+   (one run per value, bit for bit repeatable): the probability is exactly 0 or 1 and the
+   interval is that point (``deterministic``).
+4. **Thresholds.** :attr:`KnobResult.threshold_level` is the hardest value such that at it and
+   at every easier value run the interval's lower bound is at least ``level``; its bracket is
+   ``[that value, the next harder value run]``. With ``n`` seeds all passing the lower bound is
+   ``n / (n + z²)`` (z = 1.96 at 95 %), so a level above that cannot be reached
+   (``level_reachable`` False, the threshold None); :attr:`KnobResult.threshold_all_pass` (every
+   seed succeeds at it and at every easier value) is always given. The old per-seed
+   ``thresholds`` and ``brackets`` (each seed's last success before its first failure) stay;
+   :attr:`KnobResult.threshold` is still the easiest of them (= ``threshold_all_pass``).
+5. **The scenario's own value** of the knob (:func:`own_value`) and its margin: threshold /
+   own value ("larger is harder") or own value / threshold ("smaller is harder"), a factor.
+
+"Success" is the batch's flag, read through :func:`_succeeded`: the ``success`` column of
+:func:`twinlift.simulate_batch` when the table has one, else ``converged`` (completed without a
+fatal event, and every error norm within ``tolerance`` during the final ``window`` seconds).
+The rows of a batch are independent (bit for bit the same in any batch size or thread count),
+so nothing depends on how the batches are cut.
+
+:func:`robustness_map` runs two knobs at once on a 2-D grid: the success probability per cell.
 
 The scenario's ``[estimator]`` runs in every row (``twinlift robustness --estimator kalman``):
 with the filter, the ``noise`` knob's rows get the filter's gains for their own noise.
@@ -35,8 +60,10 @@ from __future__ import annotations
 import json
 import math
 import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from statistics import NormalDist
 from typing import Any
 
 import numpy as np
@@ -54,9 +81,183 @@ DEFAULT_RANGES = {"motor_time_constant": (0.0, 1.0), "delay": (0.0, 0.25),
 #: the noise knob's default range when the scenario has [sensors]: a factor on its deviations
 NOISE_FACTOR_RANGE = (0.0, 30.0)
 
+#: how grid values are spaced
+SPACINGS = ("auto", "linear", "log")
+
+#: a range starting at 0 on a log grid: the first non-zero value is this fraction of the hardest
+LOG_FLOOR = 1e-3
+
 _LABELS = {"motor_time_constant": "motor time constant (s)", "delay": "control delay (s)",
            "control_rate": "control rate (Hz)", "thrust_max": "thrust limit per quadrotor (N)",
            "noise": "noise std on every channel (SI, rad)"}
+
+_UNITS = {"motor_time_constant": "s", "delay": "s", "control_rate": "Hz", "thrust_max": "N",
+          "noise": "SI, rad"}
+
+
+def _succeeded(table) -> np.ndarray:
+    """The batch's success flag per row, (rows,) bool: the ``success`` column of
+    :func:`twinlift.simulate_batch`'s table when it has one, else ``converged``. The one place
+    this module reads it."""
+    column = "success" if "success" in table.columns else "converged"
+    return table[column].to_numpy(bool)
+
+
+def wilson_interval(successes: int, n: int, confidence: float = 0.95) -> tuple[float, float]:
+    """The Wilson score interval ``(low, high)`` of a success probability from ``successes``
+    of ``n`` independent trials, at two-sided ``confidence`` (0 < confidence < 1).
+
+    ``(c ∓ h)`` with ``c = (k + z²/2)/(n + z²)``, ``h = z/(n + z²) · sqrt(k(n−k)/n + z²/4)``,
+    ``z`` the standard normal quantile at ``1 − (1 − confidence)/2``; with every trial a success
+    the low end is ``n/(n + z²)``. The same as
+    ``scipy.stats.binomtest(k, n).proportion_ci(confidence, method="wilson")``."""
+    if isinstance(n, bool) or int(n) != n or n < 1:
+        raise ScenarioError(f"n = {n!r}: need a whole number of trials >= 1", field="n")
+    if isinstance(successes, bool) or int(successes) != successes or not 0 <= successes <= n:
+        raise ScenarioError(f"successes = {successes!r}: need a whole number in 0 .. n = {n}",
+                            field="successes")
+    if not 0.0 < confidence < 1.0:
+        raise ScenarioError(f"confidence = {confidence!r}: must lie in (0, 1)",
+                            field="confidence")
+    k, n = int(successes), int(n)
+    z = NormalDist().inv_cdf(0.5 + 0.5 * confidence)
+    z2 = z * z
+    centre = (k + 0.5 * z2) / (n + z2)
+    half = z / (n + z2) * math.sqrt(k * (n - k) / n + 0.25 * z2)
+    low = 0.0 if k == 0 else max(0.0, centre - half)
+    high = 1.0 if k == n else min(1.0, centre + half)
+    return low, high
+
+
+def best_lower_bound(n: int, confidence: float = 0.95) -> float:
+    """The largest Wilson lower bound ``n`` trials can give (all succeed): ``n/(n + z²)``."""
+    return wilson_interval(n, n, confidence)[0]
+
+
+# ------------------------------------------------------------------------------------------
+# the scan and its refinement, on a plain axis of growing difficulty (no simulation)
+# ------------------------------------------------------------------------------------------
+
+#: evaluate(pairs) -> success of each (seed index, x) pair, in order
+Evaluate = Callable[[list[tuple[int, float]]], Sequence[bool]]
+
+
+def pointwise(success: Callable[[int, float], bool]) -> Evaluate:
+    """An :data:`Evaluate` from a plain ``success(seed_index, x) -> bool``."""
+    return lambda pairs: [bool(success(s, x)) for s, x in pairs]
+
+
+def _interior(a: float, b: float, per_batch: int, discrete: bool) -> np.ndarray:
+    """``per_batch`` evenly spaced points strictly inside ``(a, b)`` (whole numbers if
+    ``discrete``; fewer where the bracket holds fewer)."""
+    inner = np.linspace(a, b, per_batch + 2)[1:-1]
+    if discrete:
+        inner = np.unique(np.round(inner))
+        inner = inner[(inner > a) & (inner < b)]
+    return inner
+
+
+def _is_narrow(a: float, b: float, rel_tol: float, discrete: bool) -> bool:
+    if discrete:
+        return b - a <= 1.0
+    return b - a <= rel_tol * max(abs(a), abs(b))
+
+
+def scan_and_refine(evaluate: Evaluate, grid, n_seeds: int, *, rel_tol: float = 0.01,
+                    per_batch: int = 3, max_iterations: int = 12, discrete: bool = False
+                    ) -> tuple[dict[float, tuple[bool, ...]], int]:
+    """Scan ``grid`` (x, ascending = harder) for every seed, then refine every bracket of
+    neighbouring values whose successes differ for some seed, until each is narrow
+    (``rel_tol`` of the value, or one unit when ``discrete``) or ``max_iterations`` batches
+    ran. Each batch is one call of ``evaluate`` with every seed at every new point.
+
+    Returns ``({x: (success of seed 0, seed 1, ...)}, batches)``."""
+    xs = sorted({float(x) for x in grid})
+    state: dict[float, tuple[bool, ...]] = {}
+
+    def run(points) -> None:
+        pairs = [(s, x) for x in points for s in range(n_seeds)]
+        ok = list(evaluate(pairs))
+        if len(ok) != len(pairs):
+            raise ValueError(f"evaluate returned {len(ok)} flags for {len(pairs)} pairs")
+        for i, x in enumerate(points):
+            state[float(x)] = tuple(bool(v) for v in ok[i * n_seeds:(i + 1) * n_seeds])
+
+    run(xs)
+    batches = 1
+    for _ in range(max_iterations):
+        xs = sorted(state)
+        trial: list[float] = []
+        for a, b in zip(xs[:-1], xs[1:], strict=True):
+            if state[a] != state[b] and not _is_narrow(a, b, rel_tol, discrete):
+                trial += [float(x) for x in _interior(a, b, per_batch, discrete)
+                          if float(x) not in state]
+        if not trial:
+            break
+        run(trial)
+        batches += 1
+    return state, batches
+
+
+@dataclass(frozen=True)
+class Summary:
+    """What :func:`summarise` makes of a scan: everything on the difficulty axis ``x``."""
+
+    xs: list[float]  # every value run, ascending (easiest first)
+    successes: list[int]  # per x
+    trials: list[int]
+    ci: list[tuple[float, float]]  # per x: the interval (the point when deterministic)
+    level: float
+    level_reachable: bool
+    best_lower_bound: float  # with every seed passing
+    level_bracket: tuple[float | None, float | None]  # [last meeting the level, first not]
+    all_pass_bracket: tuple[float | None, float | None]  # [last all-pass, first not]
+    seed_brackets: list[tuple[float | None, float | None]]  # per seed: [last pass, first fail]
+    non_monotone: list[dict]  # {"easier": x, "harder": x, "seeds": [seed index, ...]}
+
+
+def _first_bracket(xs: list[float], ok: list[bool]) -> tuple[float | None, float | None]:
+    """(the last x before the first False, that x); (last x, None) when all are True."""
+    for i, good in enumerate(ok):
+        if not good:
+            return (xs[i - 1] if i > 0 else None), xs[i]
+    return xs[-1], None
+
+
+def summarise(state: dict[float, tuple[bool, ...]], *, level: float = 0.95,
+              confidence: float = 0.95, deterministic: bool = False) -> Summary:
+    """Probabilities, intervals, thresholds and non-monotone regions of a scan
+    (:func:`scan_and_refine`'s ``state``)."""
+    if not 0.0 < level <= 1.0:
+        raise ScenarioError(f"level = {level!r}: must lie in (0, 1]", field="level")
+    xs = sorted(state)
+    n = len(state[xs[0]])
+    successes = [sum(state[x]) for x in xs]
+    if deterministic:
+        ci = [(k / n, k / n) for k in successes]
+        best = 1.0
+    else:
+        ci = [wilson_interval(k, n, confidence) for k in successes]
+        best = best_lower_bound(n, confidence)
+    reachable = best >= level
+    level_bracket = (_first_bracket(xs, [lo >= level for lo, _ in ci]) if reachable
+                     else (None, None))
+    regions = []
+    for a, b in zip(xs[:-1], xs[1:], strict=True):
+        gains = [s for s in range(n) if not state[a][s] and state[b][s]]
+        if gains:
+            regions.append({"easier": a, "harder": b, "seeds": gains})
+    return Summary(
+        xs=xs, successes=successes, trials=[n] * len(xs), ci=ci, level=level,
+        level_reachable=reachable, best_lower_bound=best, level_bracket=level_bracket,
+        all_pass_bracket=_first_bracket(xs, [k == n for k in successes]),
+        seed_brackets=[_first_bracket(xs, [state[x][s] for x in xs]) for s in range(n)],
+        non_monotone=regions)
+
+
+# ------------------------------------------------------------------------------------------
+# the knobs on the vehicle
+# ------------------------------------------------------------------------------------------
 
 
 @dataclass(frozen=True)
@@ -97,27 +298,125 @@ def hover_thrust(scenario) -> float:
 
 def _knob(name: str, scenario, rng) -> _Knob:
     dt = scenario.solver.dt
-    lo, hi = rng
+    try:
+        lo, hi = rng
+    except (TypeError, ValueError):
+        raise ScenarioError(f"ranges[{name!r}] = {rng!r}: need (easiest, hardest)",
+                            field=f"ranges.{name}") from None
+    if hi is None or (lo is not None and not (math.isfinite(lo) and math.isfinite(hi))):
+        raise ScenarioError(f"ranges[{name!r}] = {rng!r}: need finite numbers",
+                            field=f"ranges.{name}")
     if name == "delay":
-        return _Knob(name, round(lo / dt), max(1, round(hi / dt)), True)
-    if name == "control_rate":
+        knob = _Knob(name, round(lo / dt), max(1, round(hi / dt)), True)
+    elif name == "control_rate":
         k_lo = 1 if lo is None else max(1, round(1.0 / (lo * dt)))
-        return _Knob(name, k_lo, max(k_lo + 1, round(1.0 / (hi * dt))), True)
-    if name == "thrust_max":  # given as multiples of the hover thrust
+        knob = _Knob(name, k_lo, max(k_lo + 1, round(1.0 / (hi * dt))), True)
+    elif name == "thrust_max":  # given as multiples of the hover thrust
+        if lo is None or lo <= 0 or hi <= 0:
+            raise ScenarioError(f"ranges['thrust_max'] = {rng!r}: multiples of the hover "
+                                "thrust must be > 0", field="ranges.thrust_max")
         f = hover_thrust(scenario)
-        return _Knob(name, 1.0 / (lo * f), 1.0 / (hi * f), False)
-    return _Knob(name, float(lo), float(hi), False)
+        knob = _Knob(name, 1.0 / (lo * f), 1.0 / (hi * f), False)
+    else:
+        knob = _Knob(name, float(lo), float(hi), False)
+    if not (knob.lo >= 0 and knob.hi > knob.lo):
+        word = "smaller" if name in ("control_rate", "thrust_max") else "larger"
+        raise ScenarioError(f"ranges[{name!r}] = {rng!r}: the hardest value must be {word} "
+                            "than the easiest (and a lag, delay or noise >= 0)",
+                            field=f"ranges.{name}")
+    return knob
 
 
-def _grid(knob: _Knob, points: int) -> np.ndarray:
-    if knob.discrete:
-        return np.unique(np.round(np.linspace(knob.lo, knob.hi, points))).astype(float)
-    return np.linspace(knob.lo, knob.hi, points)
+def _log_spaced(lo: float, hi: float, spacing: str) -> bool:
+    """Whether an axis from ``lo`` to ``hi`` (x, ``0 <= lo < hi``) gets a log grid."""
+    if spacing not in SPACINGS:
+        raise ScenarioError(f"spacing = {spacing!r}: allowed {', '.join(SPACINGS)}",
+                            field="spacing")
+    if spacing == "auto":
+        return lo == 0.0 or hi / lo > 10.0
+    return spacing == "log"
+
+
+def _axis_grid(lo: float, hi: float, points: int, log: bool, discrete: bool) -> np.ndarray:
+    """``points`` values from ``lo`` to ``hi`` (x); on a log grid a zero ``lo`` stays and the
+    other values run geometrically from ``LOG_FLOOR·hi`` (at least one step if discrete)."""
+    if not log:
+        xs = np.linspace(lo, hi, points)
+    elif lo == 0.0:
+        floor = max(1.0, LOG_FLOOR * hi) if discrete else LOG_FLOOR * hi
+        xs = np.concatenate([[0.0], np.geomspace(floor, hi, points - 1)])
+    else:
+        xs = np.geomspace(lo, hi, points)
+    if discrete:
+        xs = np.round(xs)
+    return np.unique(xs).astype(float)
+
+
+def _grid(knob: _Knob, points: int, spacing: str = "linear") -> np.ndarray:
+    return _axis_grid(knob.lo, knob.hi, points, _log_spaced(knob.lo, knob.hi, spacing),
+                      knob.discrete)
+
+
+def own_value(name: str, scenario) -> tuple[float | None, str]:
+    """The scenario's own value of a knob (its unit) and a note: the lag and the delay as set
+    (0: an ideal vehicle), the control rate (every plant step: the plant rate ``1/dt``), the
+    thrust limit (None: no limit), the noise (with ``[sensors]``: the factor 1 on its own
+    deviations, else 0)."""
+    v, dt = scenario.vehicle, scenario.solver.dt
+    if name == "motor_time_constant":
+        tau = float(v.motor_time_constant)
+        return tau, "no motor lag" if tau == 0 else "vehicle.motor_time_constant"
+    if name == "delay":
+        d = float(v.delay)
+        return d, "no delay" if d == 0 else "vehicle.delay"
+    if name == "control_rate":
+        rate = 1.0 / (v.control_steps(dt) * dt)
+        return rate, ("every plant step" if v.control_rate is None else "vehicle.control_rate")
+    if name == "thrust_max":
+        if v.thrust_max is None:
+            return None, "no thrust limit"
+        return float(v.thrust_max), "vehicle.thrust_max"
+    if scenario.sensors.active:
+        return 1.0, "the scenario's own [sensors] deviations"
+    return 0.0, "exact measurements"
+
+
+def margin(threshold: float | None, own: float | None, harder: str) -> float | None:
+    """How far the scenario sits from the threshold, a factor (> 1: inside): threshold / own
+    when larger is harder, own / threshold when smaller is harder; None when either is
+    missing or the scenario's value is 0 (an ideal vehicle: no finite factor)."""
+    if threshold is None or own is None or own == 0 or threshold == 0:
+        return None
+    return threshold / own if harder == "larger" else own / threshold
+
+
+# ------------------------------------------------------------------------------------------
+# the study
+# ------------------------------------------------------------------------------------------
 
 
 @dataclass
 class KnobResult:
-    """One knob's curve (the grid) and its thresholds per seed."""
+    """One knob: the curve, the success probability per value, the thresholds.
+
+    Per-seed fields (``[seed][point]``, every value run, ascending in difficulty):
+    ``values`` (the knob's unit), ``mean_e_x``/``final_e_x``/``max_e_x`` (m), ``converged``
+    (the success flag of :func:`_succeeded`: the batch's ``success`` column when it has one,
+    else ``converged``), ``completed`` (no fatal event). ``thresholds``/``brackets`` per seed:
+    that seed's last success before its first failure and that failure (None: off the grid).
+
+    Per value (``value_run`` ascending in difficulty, the knob's unit): ``successes`` of
+    ``trials`` seeds, ``probability``, ``ci_low``/``ci_high`` (the Wilson interval at
+    ``confidence``; the point itself when ``deterministic``).
+
+    Thresholds (the knob's unit): ``threshold_level`` (None when ``level_reachable`` is False
+    or the easiest value already misses the level) with ``threshold_level_bracket``
+    ``[last value meeting the level, first not]``, ``threshold_all_pass`` with its bracket;
+    a bracket's second entry None: every value run meets it (the threshold is ``>=`` it).
+    ``non_monotone``: the brackets where some seed fails at the easier and succeeds at the
+    harder value (``{"easier", "harder", "seeds"}``). ``own_value`` (None: no such limit),
+    ``own_note``, and ``margin`` (a factor, :func:`margin`) of ``margin_of``'s threshold.
+    """
 
     knob: str
     label: str
@@ -127,13 +426,38 @@ class KnobResult:
     mean_e_x: list[list[float]]  # [seed][point], m
     final_e_x: list[list[float]]
     max_e_x: list[list[float]]
-    converged: list[list[bool]]
+    converged: list[list[bool]]  # the success flag (see the class docstring)
     completed: list[list[bool]]  # no fatal event (a run that stops has no meaningful mean)
-    thresholds: list[float | None]  # per seed: the hardest converging value (None: none)
-    brackets: list[list[float | None]]  # per seed: [converges, does not] (None: off the grid)
+    thresholds: list[float | None]  # per seed: the hardest value before its first failure
+    brackets: list[list[float | None]]  # per seed: [succeeds, does not] (None: off the grid)
     runs: int = 0
     elapsed_s: float = 0.0
     extra: dict[str, Any] = field(default_factory=dict)
+    unit: str = ""
+    spacing: str = "linear"  # of the scan grid
+    grid: list[float] = field(default_factory=list)  # the scan grid, easiest first
+    value_run: list[float] = field(default_factory=list)  # every value run, easiest first
+    successes: list[int] = field(default_factory=list)
+    trials: list[int] = field(default_factory=list)
+    probability: list[float] = field(default_factory=list)
+    ci_low: list[float] = field(default_factory=list)
+    ci_high: list[float] = field(default_factory=list)
+    deterministic: bool = True
+    confidence: float = 0.95
+    level: float = 0.95
+    level_reachable: bool = True
+    best_lower_bound: float = 1.0
+    threshold_level: float | None = None
+    threshold_level_bracket: list[float | None] = field(default_factory=lambda: [None, None])
+    threshold_all_pass: float | None = None
+    threshold_all_pass_bracket: list[float | None] = field(
+        default_factory=lambda: [None, None])
+    non_monotone: list[dict[str, Any]] = field(default_factory=list)
+    own_value: float | None = None
+    own_note: str = ""
+    margin: float | None = None
+    margin_of: str = ""  # "level" or "all seeds pass"
+    batches: int = 0
 
     @property
     def threshold(self) -> float | None:
@@ -150,58 +474,42 @@ class KnobResult:
         return None if any(v is None for v in t) else float(max(t) - min(t))
 
 
-def _batch(scenario, knob: _Knob, pairs, tolerance, window, threads):
-    """simulate_batch of the ``(seed, x)`` pairs (seed None: the scenario's); the table."""
+def _table(scenario, rows: list[dict], tolerance, window, threads):
+    """simulate_batch of the sample columns ``rows``; the table."""
     import pandas as pd
 
     from twinlift.batch import simulate_batch
 
-    rows = []
-    for seed, x in pairs:
-        row = knob.columns(float(x), scenario)
-        if seed is not None:
-            row["sensors.seed"] = seed
-        rows.append(row)
     table = pd.DataFrame(rows, index=pd.RangeIndex(len(rows), name="sample"))
     return simulate_batch(scenario, table, tolerance=tolerance, window=window, threads=threads,
                           progress=False)
 
 
-def _bracket(xs: np.ndarray, ok: np.ndarray) -> tuple[float | None, float | None]:
-    """(last converging x before the first failure, that failure) along ``xs`` (ascending)."""
-    bad = np.flatnonzero(~ok)
-    if bad.size == 0:
-        return float(xs[-1]), None
-    first = int(bad[0])
-    return (float(xs[first - 1]) if first > 0 else None), float(xs[first])
+def _row(columns: dict[str, float], seed) -> dict[str, float]:
+    if seed is not None:
+        columns["sensors.seed"] = seed
+    return columns
 
 
-def _run_points(scenario, knob: _Knob, points, run_seeds, curve, tolerance, window, threads):
-    """Run the ``(seed position, x)`` points in one batch, store their metrics in ``curve``
-    and return whether each converged (in the order of ``points``)."""
-    table = _batch(scenario, knob, [(run_seeds[s], x) for s, x in points], tolerance, window,
-                   threads)
-    converged = table["converged"].to_numpy(bool)
-    completed = (table["status"] == "completed").to_numpy(bool)
-    metrics = table[["mean.e_x", "final.e_x", "max.e_x"]].to_numpy(float)
-    for i, (s, x) in enumerate(points):
-        curve[s][float(x)] = (*(float(v) for v in metrics[i]), bool(converged[i]),
-                              bool(completed[i]))
-    return converged
+def _simulated(scenario, knob: _Knob, run_seeds, curve, tolerance, window, threads) -> Evaluate:
+    """An :data:`Evaluate` that runs the ``(seed position, x)`` pairs in one batch and keeps
+    each run's metrics in ``curve[seed position][x]``."""
+
+    def evaluate(pairs):
+        table = _table(scenario, [_row(knob.columns(float(x), scenario), run_seeds[s])
+                                  for s, x in pairs], tolerance, window, threads)
+        ok = _succeeded(table)
+        completed = (table["status"] == "completed").to_numpy(bool)
+        metrics = table[["mean.e_x", "final.e_x", "max.e_x"]].to_numpy(float)
+        for i, (s, x) in enumerate(pairs):
+            curve[s][float(x)] = (*(float(v) for v in metrics[i]), bool(ok[i]),
+                                  bool(completed[i]))
+        return ok
+
+    return evaluate
 
 
-def robustness_study(scenario, knobs=KNOBS, *, points: int = 9, seeds=(0, 1, 2),
-                     ranges: dict | None = None, rel_tol: float = 0.01, per_batch: int = 3,
-                     max_iterations: int = 12, tolerance: float = 0.05, window: float = 1.0,
-                     threads: int | None = None) -> dict[str, KnobResult]:
-    """Curves and thresholds of each knob (module docstring); ``{knob: KnobResult}``.
-
-    ``ranges`` overrides :data:`DEFAULT_RANGES` per knob as ``(easiest, hardest)``:
-    seconds for the lag and the delay, Hz for the rate (easiest ``None``: every plant step),
-    multiples of the hover thrust for ``thrust_max``, the noise std for ``noise`` (with
-    ``[sensors]`` in the scenario: the factor on its deviations, default 0 → 30).
-    ``seeds`` are the measurement-noise seeds (used when the scenario or the knob has noise).
-    """
+def _check_study_args(scenario, knobs, points, rel_tol, level, confidence):
     from twinlift.scenario import Scenario
 
     if not isinstance(scenario, Scenario):
@@ -219,10 +527,50 @@ def robustness_study(scenario, knobs=KNOBS, *, points: int = 9, seeds=(0, 1, 2),
         raise ScenarioError(f"points = {points}: need at least 3", field="points")
     if not 0.0 < rel_tol < 1.0:
         raise ScenarioError(f"rel_tol = {rel_tol!r}: must lie in (0, 1)", field="rel_tol")
-    given = dict(ranges or {})
+    if not 0.0 < level <= 1.0:
+        raise ScenarioError(f"level = {level!r}: must lie in (0, 1]", field="level")
+    if not 0.0 < confidence < 1.0:
+        raise ScenarioError(f"confidence = {confidence!r}: must lie in (0, 1)",
+                            field="confidence")
+
+
+def _ranges(scenario, given: dict | None) -> dict:
+    given = dict(given or {})
+    unknown = [k for k in given if k not in KNOBS]
+    if unknown:
+        raise ScenarioError(f"ranges: unknown knob {unknown[0]!r}; allowed {', '.join(KNOBS)}",
+                            field="ranges")
     ranges = {**DEFAULT_RANGES, **given}
     if scenario.sensors.active and "noise" not in given:
         ranges["noise"] = NOISE_FACTOR_RANGE  # a factor on the scenario's own deviations
+    return ranges
+
+
+def _label(name: str, scenario) -> str:
+    if name == "noise" and scenario.sensors.active:
+        return "factor on the scenario's noise deviations"
+    return _LABELS[name]
+
+
+def robustness_study(scenario, knobs=KNOBS, *, points: int = 9, seeds=(0, 1, 2),
+                     ranges: dict | None = None, rel_tol: float = 0.01, per_batch: int = 3,
+                     max_iterations: int = 12, tolerance: float = 0.05, window: float = 1.0,
+                     threads: int | None = None, spacing: str = "auto", level: float = 0.95,
+                     confidence: float = 0.95) -> dict[str, KnobResult]:
+    """Curves, success probabilities and thresholds of each knob (module docstring);
+    ``{knob: KnobResult}``.
+
+    ``ranges`` overrides :data:`DEFAULT_RANGES` per knob as ``(easiest, hardest)``:
+    seconds for the lag and the delay, Hz for the rate (easiest ``None``: every plant step),
+    multiples of the hover thrust for ``thrust_max``, the noise std for ``noise`` (with
+    ``[sensors]`` in the scenario: the factor on its deviations, default 0 → 30).
+    ``seeds`` are the measurement-noise seeds (used when the scenario or the knob has noise).
+    ``spacing`` of the grid: ``"auto"`` (log when the range spans more than a decade or starts
+    at 0), ``"linear"``, ``"log"``. ``level``: the success probability whose Wilson lower bound
+    (at ``confidence``) the threshold must reach.
+    """
+    _check_study_args(scenario, knobs, points, rel_tol, level, confidence)
+    ranges = _ranges(scenario, ranges)
     seeds = [int(s) for s in seeds] or [0]
     out: dict[str, KnobResult] = {}
     for name in knobs:
@@ -230,79 +578,161 @@ def robustness_study(scenario, knobs=KNOBS, *, points: int = 9, seeds=(0, 1, 2),
         knob = _knob(name, scenario, ranges[name])
         noisy = name == "noise" or scenario.sensors.active
         run_seeds = seeds if noisy else [None]
-        xs = _grid(knob, points)
+        xs = _grid(knob, points, spacing)
         curve: list[dict[float, tuple]] = [{} for _ in run_seeds]  # per seed: x -> metrics
-        ok = _run_points(scenario, knob, [(s, x) for s in range(len(run_seeds)) for x in xs],
-                         run_seeds, curve, tolerance, window, threads)
-        brackets = [list(_bracket(xs, ok[s * len(xs):(s + 1) * len(xs)]))
-                    for s in range(len(run_seeds))]
-        for _ in range(max_iterations):
-            # per_batch interior points of every open bracket, every seed in one batch
-            trial = {}
-            for s, (a, b) in enumerate(brackets):
-                if a is None or b is None or _narrow(knob, a, b, rel_tol):
-                    continue
-                inner = np.linspace(a, b, per_batch + 2)[1:-1]
-                if knob.discrete:
-                    inner = np.unique(np.round(inner))
-                    inner = inner[(inner > a) & (inner < b)]
-                trial[s] = inner
-            if not trial:
-                break
-            converged = _run_points(scenario, knob, [(s, x) for s, inner in trial.items()
-                                                     for x in inner],
-                                    run_seeds, curve, tolerance, window, threads)
-            at = 0
-            for s, inner in trial.items():
-                a, b = brackets[s]
-                sub = converged[at:at + inner.size]
-                at += inner.size
-                grid = np.concatenate([[a], inner, [b]])
-                brackets[s] = list(_bracket(grid, np.concatenate([[True], sub, [False]])))
-        columns = {name_: [[] for _ in run_seeds] for name_ in (
-            "values", "mean", "final", "max", "converged", "completed")}
-        for s, points_of_seed in enumerate(curve):
-            for x in sorted(points_of_seed):
-                mean, final, largest, conv, done = points_of_seed[x]
-                for key, v in zip(("values", "mean", "final", "max", "converged", "completed"),
-                                  (knob.value(x, scenario), mean, final, largest, conv, done),
-                                  strict=True):
-                    columns[key][s].append(v)
-        as_value = [[None if v is None else knob.value(v, scenario) for v in b]
-                    for b in brackets]
-        result = KnobResult(
-            knob=name, label=("factor on the scenario's noise deviations"
-                              if name == "noise" and scenario.sensors.active else _LABELS[name]),
-            harder="smaller" if name in ("control_rate", "thrust_max") else "larger",
-            values=columns["values"], seeds=[s for s in run_seeds if s is not None],
-            mean_e_x=columns["mean"], final_e_x=columns["final"], max_e_x=columns["max"],
-            converged=columns["converged"], completed=columns["completed"],
-            thresholds=[b[0] for b in as_value], brackets=as_value,
-            runs=sum(len(c) for c in curve), elapsed_s=time.perf_counter() - start)
-        if name == "thrust_max":
-            f = hover_thrust(scenario)
-            result.extra = {"hover_thrust_N": f, "thresholds_over_hover": [
-                None if t is None else t / f for t in result.thresholds]}
+        state, batches = scan_and_refine(
+            _simulated(scenario, knob, run_seeds, curve, tolerance, window, threads), xs,
+            len(run_seeds), rel_tol=rel_tol, per_batch=per_batch,
+            max_iterations=max_iterations, discrete=knob.discrete)
+        summary = summarise(state, level=level, confidence=confidence,
+                            deterministic=not noisy)
+        result = _knob_result(name, knob, scenario, curve, run_seeds, summary, xs)
+        result.spacing = "log" if _log_spaced(knob.lo, knob.hi, spacing) else "linear"
+        result.batches = batches
+        result.elapsed_s = time.perf_counter() - start
         out[name] = result
     return out
 
 
-def _narrow(knob: _Knob, a: float, b: float, rel_tol: float) -> bool:
-    if knob.discrete:
-        return b - a <= 1.0
-    return b - a <= rel_tol * max(abs(a), abs(b))
+def _knob_result(name, knob, scenario, curve, run_seeds, summary: Summary, grid) -> KnobResult:
+    """The :class:`KnobResult` of a scan (values in the knob's own unit)."""
+    def val(x):
+        return None if x is None else knob.value(x, scenario)
+
+    columns = {k: [[] for _ in run_seeds] for k in (
+        "values", "mean", "final", "max", "converged", "completed")}
+    for s, points_of_seed in enumerate(curve):
+        for x in sorted(points_of_seed):
+            mean, final, largest, conv, done = points_of_seed[x]
+            for key, v in zip(("values", "mean", "final", "max", "converged", "completed"),
+                              (knob.value(x, scenario), mean, final, largest, conv, done),
+                              strict=True):
+                columns[key][s].append(v)
+    seeds = [s for s in run_seeds if s is not None]
+    brackets = [[val(a), val(b)] for a, b in summary.seed_brackets]
+    harder = "smaller" if name in ("control_rate", "thrust_max") else "larger"
+    result = KnobResult(
+        knob=name, label=_label(name, scenario), harder=harder,
+        values=columns["values"], seeds=seeds, mean_e_x=columns["mean"],
+        final_e_x=columns["final"], max_e_x=columns["max"], converged=columns["converged"],
+        completed=columns["completed"], thresholds=[b[0] for b in brackets],
+        brackets=brackets, runs=sum(len(c) for c in curve),
+        unit="factor" if name == "noise" and scenario.sensors.active else _UNITS[name],
+        grid=[knob.value(x, scenario) for x in grid],
+        value_run=[knob.value(x, scenario) for x in summary.xs],
+        successes=summary.successes, trials=summary.trials,
+        probability=[k / n for k, n in zip(summary.successes, summary.trials, strict=True)],
+        ci_low=[lo for lo, _ in summary.ci], ci_high=[hi for _, hi in summary.ci],
+        deterministic=len(run_seeds) == 1 and run_seeds[0] is None,
+        level=summary.level, level_reachable=summary.level_reachable,
+        best_lower_bound=summary.best_lower_bound,
+        threshold_level=val(summary.level_bracket[0]),
+        threshold_level_bracket=[val(x) for x in summary.level_bracket],
+        threshold_all_pass=val(summary.all_pass_bracket[0]),
+        threshold_all_pass_bracket=[val(x) for x in summary.all_pass_bracket],
+        non_monotone=[{"easier": val(r["easier"]), "harder": val(r["harder"]),
+                       "seeds": [run_seeds[s] for s in r["seeds"]]}
+                      for r in summary.non_monotone])
+    result.own_value, result.own_note = own_value(name, scenario)
+    best = result.threshold_level if result.level_reachable else result.threshold_all_pass
+    result.margin_of = "level" if result.level_reachable else "all seeds pass"
+    result.margin = margin(best, result.own_value, harder)
+    if name == "thrust_max":
+        f = hover_thrust(scenario)
+        result.extra = {"hover_thrust_N": f, "thresholds_over_hover": [
+            None if t is None else t / f for t in result.thresholds]}
+    return result
+
+
+# ------------------------------------------------------------------------------------------
+# two knobs at once
+# ------------------------------------------------------------------------------------------
+
+
+@dataclass
+class MapResult:
+    """Two knobs on a 2-D grid: the success probability per cell.
+
+    ``x_values`` (``knob_x``'s unit, easiest first), ``y_values`` (``knob_y``'s); per cell
+    ``[iy][ix]``: ``successes`` of ``trials`` seeds, ``probability``, and the Wilson interval
+    ``ci_low``/``ci_high`` at ``confidence`` (the point itself when ``deterministic``)."""
+
+    knob_x: str
+    knob_y: str
+    label_x: str
+    label_y: str
+    x_values: list[float]
+    y_values: list[float]
+    seeds: list[int]
+    successes: list[list[int]]
+    trials: int
+    probability: list[list[float]]
+    ci_low: list[list[float]]
+    ci_high: list[list[float]]
+    deterministic: bool
+    confidence: float = 0.95
+    own_x: float | None = None
+    own_y: float | None = None
+    runs: int = 0
+    elapsed_s: float = 0.0
+
+
+def robustness_map(scenario, knob_x: str, knob_y: str, *, points: int = 7, seeds=(0, 1, 2),
+                   ranges: dict | None = None, spacing: str = "auto",
+                   tolerance: float = 0.05, window: float = 1.0, confidence: float = 0.95,
+                   threads: int | None = None) -> MapResult:
+    """The success probability on a ``points × points`` grid of two knobs (each spaced as in
+    :func:`robustness_study`, ranges likewise), every seed in every cell, one batch."""
+    _check_study_args(scenario, (knob_x, knob_y), points, 0.5, 0.5, confidence)
+    if knob_x == knob_y:
+        raise ScenarioError(f"map = {knob_x},{knob_y}: need two different knobs", field="map")
+    ranges = _ranges(scenario, ranges)
+    start = time.perf_counter()
+    kx, ky = (_knob(k, scenario, ranges[k]) for k in (knob_x, knob_y))
+    gx, gy = _grid(kx, points, spacing), _grid(ky, points, spacing)
+    noisy = "noise" in (knob_x, knob_y) or scenario.sensors.active
+    run_seeds = ([int(s) for s in seeds] or [0]) if noisy else [None]
+    rows = [_row({**kx.columns(float(x), scenario), **ky.columns(float(y), scenario)}, seed)
+            for y in gy for x in gx for seed in run_seeds]
+    ok = _succeeded(_table(scenario, rows, tolerance, window, threads))
+    n = len(run_seeds)
+    k = ok.reshape(len(gy), len(gx), n).sum(axis=2)
+    if noisy:
+        ci = [[wilson_interval(int(c), n, confidence) for c in row] for row in k]
+    else:
+        ci = [[(float(c), float(c)) for c in row] for row in k]
+    return MapResult(
+        knob_x=knob_x, knob_y=knob_y, label_x=_label(knob_x, scenario),
+        label_y=_label(knob_y, scenario),
+        x_values=[kx.value(x, scenario) for x in gx], y_values=[ky.value(y, scenario) for y in gy],
+        seeds=[s for s in run_seeds if s is not None], successes=k.tolist(), trials=n,
+        probability=(k / n).tolist(), ci_low=[[lo for lo, _ in r] for r in ci],
+        ci_high=[[hi for _, hi in r] for r in ci], deterministic=not noisy,
+        confidence=confidence, own_x=own_value(knob_x, scenario)[0],
+        own_y=own_value(knob_y, scenario)[0], runs=len(rows),
+        elapsed_s=time.perf_counter() - start)
+
+
+# ------------------------------------------------------------------------------------------
+# output
+# ------------------------------------------------------------------------------------------
 
 
 def _json(v):
     if isinstance(v, float) and not math.isfinite(v):
         return None
-    if isinstance(v, list):
+    if isinstance(v, (list, tuple)):
         return [_json(u) for u in v]
+    if isinstance(v, dict):
+        return {k: _json(u) for k, u in v.items()}
+    if isinstance(v, np.generic):
+        return _json(v.item())
     return v
 
 
 def study_as_dict(study: dict[str, KnobResult], scenario) -> dict[str, Any]:
-    """The study as JSON-ready data (non-finite numbers become null)."""
+    """The study as JSON-ready data (non-finite numbers become null): every field of each
+    :class:`KnobResult` plus ``threshold`` and ``spread``."""
     knobs = {}
     for name, r in study.items():
         knobs[name] = {k: _json(v) for k, v in r.__dict__.items()}
@@ -310,9 +740,76 @@ def study_as_dict(study: dict[str, KnobResult], scenario) -> dict[str, Any]:
     return {"scenario": scenario.name, "knobs": knobs}
 
 
+def _set_xscale(ax, values) -> str:
+    """Log x when the positive values span more than a decade (symlog, linear below the
+    smallest positive value, when 0 is among them); returns the scale."""
+    v = np.asarray([u for u in values if u is not None and math.isfinite(u)], dtype=float)
+    pos = v[v > 0]
+    if pos.size < 2 or pos.max() / pos.min() <= 10.0:
+        return "linear"
+    if (v == 0).any():
+        ax.set_xscale("symlog", linthresh=float(pos.min()), linscale=0.5)
+        return "symlog"
+    ax.set_xscale("log")
+    return "log"
+
+
+def _fmt(v: float | None, unit: str = "") -> str:
+    if v is None:
+        return "none"
+    return f"{v:.4g}" + (f" {unit}" if unit and unit != "factor" else "")
+
+
+def _used_threshold(r: KnobResult) -> tuple[float | None, str]:
+    """The threshold the figure and the margin use, and its name."""
+    if r.level_reachable:
+        return r.threshold_level, f"P >= {r.level:g}"
+    return r.threshold_all_pass, "every seed passes"
+
+
+def _probability_panel(ax, r: KnobResult) -> None:
+    """Success probability against the knob: the interval band, all-pass points as dots,
+    partly failing as squares, all-failing as red crosses; the threshold (solid), the
+    scenario's own value (dotted), the non-monotone brackets (orange)."""
+    x = np.asarray(r.value_run, dtype=float)
+    p = np.asarray(r.probability, dtype=float)
+    band = "exact (no randomness)" if r.deterministic else \
+        f"{100 * r.confidence:g} % Wilson interval"
+    ax.fill_between(x, r.ci_low, r.ci_high, step=None, color="C0", alpha=0.2, label=band)
+    ax.plot(x, p, "-", color="C0", lw=0.8)
+    for mask, style, text in ((p == 1.0, dict(marker="o", color="C2"), "all seeds succeed"),
+                              ((p > 0) & (p < 1), dict(marker="s", color="C1"), "some fail"),
+                              (p == 0.0, dict(marker="x", color="C3"), "all fail")):
+        if mask.any():
+            ax.plot(x[mask], p[mask], ls="", ms=4, label=text, **style)
+    if r.level_reachable:
+        ax.axhline(r.level, color="0.5", ls="--", lw=0.8, label=f"level {r.level:g}")
+    t, what = _used_threshold(r)
+    if t is not None:
+        ax.axvline(t, color="k", lw=1.0, label=f"threshold ({what})")
+    if r.own_value is not None:
+        ax.axvline(r.own_value, color="C4", ls=":", lw=1.5, label="the scenario's value")
+    for i, region in enumerate(r.non_monotone):
+        ax.axvspan(region["easier"], region["harder"], color="C1", alpha=0.35)
+        ax.axvline(region["easier"], color="C1", lw=0.8,
+                   label="non-monotone (fail → pass)" if i == 0 else None)
+    _set_xscale(ax, [*r.value_run, r.own_value])
+    ax.set_ylim(-0.05, 1.05)
+    ax.set_xlabel(r.label)
+    ax.set_ylabel("success probability")
+    seeds = "1 run per value (deterministic)" if r.deterministic else \
+        f"{len(r.seeds)} seeds per value"
+    m = "" if r.margin is None else f", margin {r.margin:.3g}×"
+    note = "" if r.level_reachable else f"\nlevel {r.level:g} unreachable with {len(r.seeds)} seeds"
+    ax.set_title(f"{r.knob}: threshold {_fmt(t, r.unit)} ({what}){m}\n{seeds}{note}",
+                 fontsize=8.5)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=6, loc="best")
+
+
 def _knob_panel(ax, name: str, r: KnobResult) -> None:
     """One knob: time-averaged |e_x| of the completed runs against the knob, per seed (log);
-    runs that converge as dots, completed runs that do not as crosses, stopped (diverged) runs
+    runs that succeed as dots, completed runs that do not as crosses, stopped (diverged) runs
     as triangles on the top edge; the per-seed thresholds dashed."""
     finite = [v for s in range(len(r.values)) for v, done in
               zip(r.mean_e_x[s], r.completed[s], strict=True) if done and v > 0]
@@ -330,19 +827,16 @@ def _knob_panel(ax, name: str, r: KnobResult) -> None:
     for t in {t for t in r.thresholds if t is not None}:
         ax.axvline(t, color="k", ls="--", lw=0.8)
     ax.set_yscale("log")
-    if name in ("control_rate", "thrust_max"):
-        ax.set_xscale("log")
+    _set_xscale(ax, [v for vs in r.values for v in vs])
     ax.set_xlabel(r.label)
     ax.set_ylabel("time-averaged |e_x| (m)")
-    limit = r.threshold
-    word = "largest" if r.harder == "larger" else "smallest"
-    ax.set_title(f"{name}: {word} converging value "
-                 + (f"{limit:.4g}" if limit is not None else "none"), fontsize=9)
+    ax.set_title(f"{name}: tracking error per seed (dashed: each seed's last success "
+                 "before its first failure)", fontsize=8)
     ax.grid(True, which="both", alpha=0.3)
     from matplotlib.lines import Line2D
 
     keys = [Line2D([], [], ls="", marker=m, color="0.3", label=t) for m, t in (
-        ("o", "converges"), ("x", "completes, not within tolerance"),
+        ("o", "succeeds"), ("x", "completes, not within tolerance"),
         ("^", "stopped (diverged), drawn at the top"))]
     handles, _ = ax.get_legend_handles_labels()
     ax.legend(handles=handles + keys, fontsize=6.5)
@@ -350,9 +844,10 @@ def _knob_panel(ax, name: str, r: KnobResult) -> None:
 
 def write_robustness(study: dict[str, KnobResult], scenario, out: str | Path,
                      formats=("png",)) -> dict[str, Path]:
-    """``robustness.json``, ``robustness.csv`` (every curve point) and ``robustness.<fmt>``
-    (one panel per knob: time-averaged |e_x| per seed on a log axis, the points that do not
-    converge crossed, the thresholds dashed) into ``out``."""
+    """``robustness.json`` (every field), ``robustness.csv`` (every run) and
+    ``robustness.<fmt>`` into ``out``: per knob the success probability with its interval,
+    the threshold, the scenario's own value and the non-monotone brackets (top), and the
+    time-averaged |e_x| per seed (below; log axes where the values span more than a decade)."""
     import pandas as pd
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
@@ -374,17 +869,71 @@ def write_robustness(study: dict[str, KnobResult], scenario, out: str | Path,
     k = len(study)
     cols = min(3, k)
     nrows = math.ceil(k / cols)
-    fig = Figure(figsize=(4.6 * cols, 3.6 * nrows), layout="constrained")
+    fig = Figure(figsize=(5.0 * cols, 7.4 * nrows), layout="constrained")
     FigureCanvasAgg(fig)
     for i, (name, r) in enumerate(study.items()):
-        _knob_panel(fig.add_subplot(nrows, cols, i + 1), name, r)
-    fig.suptitle(f"{scenario.name}: tracking error and convergence, one knob at a time",
-                 fontsize=10)
+        row, col = divmod(i, cols)
+        _probability_panel(fig.add_subplot(2 * nrows, cols, 2 * row * cols + col + 1), r)
+        _knob_panel(fig.add_subplot(2 * nrows, cols, (2 * row + 1) * cols + col + 1), name, r)
+    fig.suptitle(f"{scenario.name}: success probability and tracking error, one knob at a "
+                 "time", fontsize=10)
     for ext in formats:
         paths[ext] = out / f"robustness.{ext}"
         fig.savefig(paths[ext], dpi=120, bbox_inches="tight")
     return paths
 
 
-__all__ = ["DEFAULT_RANGES", "KNOBS", "KnobResult", "hover_thrust", "robustness_study",
-           "study_as_dict", "write_robustness"]
+def map_as_dict(result: MapResult, scenario) -> dict[str, Any]:
+    """The map as JSON-ready data (non-finite numbers become null)."""
+    return {"scenario": scenario.name, **{k: _json(v) for k, v in result.__dict__.items()}}
+
+
+def write_robustness_map(result: MapResult, scenario, out: str | Path,
+                         formats=("png",)) -> dict[str, Path]:
+    """``robustness_map.json``, ``robustness_map.csv`` (one row per cell) and
+    ``robustness_map.<fmt>`` (a heatmap of the success probability, one cell per grid point,
+    axes labelled with the knobs' values and units) into ``out``."""
+    import pandas as pd
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = {"json": out / "robustness_map.json", "csv": out / "robustness_map.csv"}
+    paths["json"].write_text(json.dumps(map_as_dict(result, scenario), indent=2,
+                                        allow_nan=False) + "\n")
+    rows = [{result.knob_x: x, result.knob_y: y, "successes": result.successes[j][i],
+             "trials": result.trials, "probability": result.probability[j][i],
+             "ci_low": result.ci_low[j][i], "ci_high": result.ci_high[j][i]}
+            for j, y in enumerate(result.y_values) for i, x in enumerate(result.x_values)]
+    pd.DataFrame(rows).to_csv(paths["csv"], index=False)
+    fig = Figure(figsize=(6.4, 5.2), layout="constrained")
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
+    p = np.asarray(result.probability, dtype=float)
+    mesh = ax.pcolormesh(np.arange(p.shape[1] + 1) - 0.5, np.arange(p.shape[0] + 1) - 0.5, p,
+                         cmap="RdYlGn", vmin=0.0, vmax=1.0)
+    for j in range(p.shape[0]):
+        for i in range(p.shape[1]):
+            ax.text(i, j, f"{p[j, i]:.2g}", ha="center", va="center", fontsize=6.5)
+    ax.set_xticks(range(p.shape[1]), [f"{v:.3g}" for v in result.x_values], rotation=45,
+                  fontsize=7)
+    ax.set_yticks(range(p.shape[0]), [f"{v:.3g}" for v in result.y_values], fontsize=7)
+    ax.set_xlabel(result.label_x + " (one cell per grid value)")
+    ax.set_ylabel(result.label_y + " (one cell per grid value)")
+    fig.colorbar(mesh, ax=ax, label="success probability")
+    runs = "1 run per cell (deterministic)" if result.deterministic else \
+        f"{result.trials} seeds per cell"
+    ax.set_title(f"{scenario.name}: {result.knob_x} × {result.knob_y}, {runs}\n"
+                 f"the scenario: {result.knob_x} = {_fmt(result.own_x)}, "
+                 f"{result.knob_y} = {_fmt(result.own_y)}", fontsize=8.5)
+    for ext in formats:
+        paths[ext] = out / f"robustness_map.{ext}"
+        fig.savefig(paths[ext], dpi=120, bbox_inches="tight")
+    return paths
+
+
+__all__ = ["DEFAULT_RANGES", "KNOBS", "SPACINGS", "KnobResult", "MapResult", "Summary",
+           "best_lower_bound", "hover_thrust", "margin", "map_as_dict", "own_value",
+           "pointwise", "robustness_map", "robustness_study", "scan_and_refine", "study_as_dict",
+           "summarise", "wilson_interval", "write_robustness", "write_robustness_map"]
