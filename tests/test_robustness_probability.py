@@ -261,3 +261,37 @@ def test_a_small_map(tmp_path):
     assert data["knob_x"] == "delay" and data["probability"] == m.probability
     assert paths["png"].stat().st_size > 0
     assert not math.isnan(data["ci_low"][0][0])
+
+
+# ------------------------------------------------------------------------------------------
+# the reviewer's finding on paper-full (slow: the full model's compile and ~80 runs)
+# ------------------------------------------------------------------------------------------
+
+
+@pytest.mark.slow
+def test_paper_full_motor_lag_is_non_monotone_near_30_ms(tmp_path, capsys):
+    """paper-full (rk4-zoh): the lag passes at 29.9 ms, diverges at exactly 30 ms (a knife
+    edge: 29.99 and 30.01 ms pass) and passes again up to ~41 ms. On the reviewer's 0.5-ms grid
+    the study reports the fail -> pass bracket at 30 ms and puts the threshold below it; on the
+    default (log) grid it does not see 30 ms and reports ~41 ms. Neither reports the old
+    31.1 ms, which came from bisecting [0, 0.125] s across the knife edge at 31.25 ms."""
+    from twinlift.cli import main
+
+    base = ["robustness", "--preset", "paper-full", "--integrator", "rk4-zoh", "--knobs",
+            "motor_time_constant"]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        assert main([*base, "--spacing", "linear", "--range", "motor_time_constant=0.02,0.045",
+                     "--points", "51", "--out", str(tmp_path / "fine")]) == 0
+        assert main([*base, "--out", str(tmp_path / "default")]) == 0
+    text = capsys.readouterr().out
+    fine = json.loads((tmp_path / "fine" / "robustness.json").read_text())
+    r = fine["knobs"]["motor_time_constant"]
+    assert any(g["easier"] <= 0.030 < g["harder"] <= 0.0305 for g in r["non_monotone"])
+    lo, hi = r["threshold_level_bracket"]
+    assert lo < 0.030 and hi == pytest.approx(0.030)
+    assert "fails then passes in 1 bracket(s): [0.03," in text
+    default = json.loads((tmp_path / "default" / "robustness.json").read_text())
+    t = default["knobs"]["motor_time_constant"]["threshold_level"]
+    for threshold in (t, r["threshold_level"]):
+        assert not 0.0305 <= threshold <= 0.0315

@@ -121,29 +121,31 @@ def _print_knob(name: str, r) -> None:
         else f"{len(r.seeds)} seeds per value"
     print(f"  {name} ({word}), {r.unit}: {trials}; {r.runs} runs in {r.batches} batches, "
           f"{r.elapsed_s:.1f} s")
+    head = f"threshold (P >= {r.level:g})"
     if r.level_reachable:
         t = r.threshold_level
-        print(f"    threshold (P >= {r.level:g})   {_fmt(t, r.unit):<14} "
+        print(f"    {head:<22} {_fmt(t, r.unit):<14} "
               f"{_bracket_text(r.threshold_level_bracket, r.unit)}")
     else:
-        print(f"    threshold (P >= {r.level:g})   unreachable: with {len(r.seeds)} seeds all "
+        print(f"    {head:<22} unreachable: with {len(r.seeds)} seeds all "
               f"passing the Wilson lower bound is {r.best_lower_bound:.3g} < {r.level:g}")
-    print(f"    every seed passes    {_fmt(r.threshold_all_pass, r.unit):<14} "
+    print(f"    {'every seed passes':<22} {_fmt(r.threshold_all_pass, r.unit):<14} "
           f"{_bracket_text(r.threshold_all_pass_bracket, r.unit)}")
     if name == "thrust_max" and r.threshold_all_pass is not None:
         f = r.extra["hover_thrust_N"]
-        print(f"                         = {r.threshold_all_pass / f:.3g} x the hover thrust "
+        print(f"    {'':<22} = {r.threshold_all_pass / f:.3g} x the hover thrust "
               f"{f:.3g} N")
     own = _fmt(r.own_value, r.unit)
-    m = f"margin {r.margin:.3g}x ({r.margin_of})" if r.margin is not None else "margin -"
-    print(f"    the scenario         {own:<14} ({r.own_note}); {m}")
+    m = f"margin {r.margin:.3g}x ({r.margin_of})" if r.margin is not None \
+        else "no finite margin"
+    print(f"    {'the scenario':<22} {own:<14} ({r.own_note}); {m}")
     if r.non_monotone:
         spans = ", ".join(f"[{_fmt(g['easier'])}, {_fmt(g['harder'])}]"
                           for g in r.non_monotone)
-        print(f"    non-monotone         fails then passes in {len(r.non_monotone)} "
+        print(f"    {'non-monotone':<22} fails then passes in {len(r.non_monotone)} "
               f"bracket(s): {spans} {r.unit if r.unit != 'factor' else ''}".rstrip())
     else:
-        print("    non-monotone         none seen")
+        print(f"    {'non-monotone':<22} none seen among the values run")
 
 
 def _print_study(study: dict, out: Path) -> None:
