@@ -747,8 +747,9 @@ def _set_xscale(ax, values) -> str:
     pos = v[v > 0]
     if pos.size < 2 or pos.max() / pos.min() <= 10.0:
         return "linear"
-    if (v == 0).any():
+    if (v == 0).any():  # linear from 0 to the smallest positive value, log above it
         ax.set_xscale("symlog", linthresh=float(pos.min()), linscale=0.5)
+        ax.set_xlim(-0.15 * float(pos.min()), 1.3 * float(pos.max()))  # no negative decades
         return "symlog"
     ax.set_xscale("log")
     return "log"
@@ -830,8 +831,8 @@ def _knob_panel(ax, name: str, r: KnobResult) -> None:
     _set_xscale(ax, [v for vs in r.values for v in vs])
     ax.set_xlabel(r.label)
     ax.set_ylabel("time-averaged |e_x| (m)")
-    ax.set_title(f"{name}: tracking error per seed (dashed: each seed's last success "
-                 "before its first failure)", fontsize=8)
+    ax.set_title(f"{name}: tracking error per seed\n(dashed: each seed's last success before "
+                 "its first failure)", fontsize=8)
     ax.grid(True, which="both", alpha=0.3)
     from matplotlib.lines import Line2D
 
