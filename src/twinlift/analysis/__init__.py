@@ -4,8 +4,9 @@
   ``docs/equations.md`` §7 (and the paper's block form), the constants, conditions 1–3, rates,
   the ultimate bound of Theorem 6.1, ``V`` along a run, and the SciPy searches;
 * :mod:`twinlift.analysis.certify` — :func:`certify` (``twinlift certify``);
-* :mod:`twinlift.analysis.robustness` — :func:`robustness_study` (``twinlift robustness``:
-  the vehicle knobs one at a time, their curves and convergence limits);
+* :mod:`twinlift.analysis.robustness` — :func:`robustness_study` and :func:`robustness_map`
+  (``twinlift robustness``: the vehicle knobs one at a time or two at once, success
+  probabilities, thresholds at a level, non-monotone regions);
 * :mod:`twinlift.analysis.disturbance_bound` — :func:`disturbance_study` (``twinlift
   disturb``: Theorem 6.1 against simulation).
 """
@@ -50,7 +51,7 @@ from twinlift.analysis.lyapunov import (
     trajectory_terms,
     ultimate_bound,
 )
-from twinlift.analysis.robustness import robustness_study, write_robustness
+from twinlift.analysis.robustness import robustness_map, robustness_study, write_robustness
 
 __all__ = [
     "BETA",
@@ -83,6 +84,7 @@ __all__ = [
     "make_constants",
     "optimise_free_constants",
     "paper_W",
+    "robustness_map",
     "robustness_study",
     "search_gains",
     "shrink_initial_errors",
