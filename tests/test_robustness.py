@@ -27,11 +27,12 @@ def _step_response() -> tl.Scenario:
 
 
 def _converges(sc: tl.Scenario, changes: dict) -> bool:
+    """The study's success flag: the verdict of docs/verdict.md (``success``)."""
     import pandas as pd
 
     table = tl.simulate_batch(sc, pd.DataFrame({k: [v] for k, v in changes.items()}),
                               tolerance=0.05, window=1.0, progress=False)
-    return bool(table["converged"].iloc[0])
+    return bool(table["success"].iloc[0])
 
 
 @pytest.fixture(scope="module")

@@ -185,20 +185,37 @@ def verdict_of(columns: dict, i: int = 0) -> Verdict:
 
 
 def wilson_interval(successes: int, n: int, confidence: float = 0.95) -> tuple[float, float]:
-    """The Wilson score interval ``(low, high)`` of a binomial proportion ``successes/n``
-    (``(nan, nan)`` for n = 0); equals SciPy's ``binomtest(...).proportion_ci("wilson")``."""
+    """The Wilson score interval ``(low, high)`` of a success probability from ``successes``
+    of ``n`` independent trials, at two-sided ``confidence`` (0 < confidence < 1); ``(nan, nan)``
+    for no trials.
+
+    ``(c ∓ h)`` with ``c = (k + z²/2)/(n + z²)``, ``h = z/(n + z²) · sqrt(k(n−k)/n + z²/4)``,
+    ``z`` the standard normal quantile at ``1 − (1 − confidence)/2``; with every trial a success
+    the low end is ``n/(n + z²)``. The same as
+    ``scipy.stats.binomtest(k, n).proportion_ci(confidence, method="wilson")`` (tested)."""
     from statistics import NormalDist
 
+    from twinlift.errors import ScenarioError
+
+    if isinstance(n, bool) or int(n) != n or n < 0:
+        raise ScenarioError(f"n = {n!r}: need a whole number of trials >= 0", field="n")
+    if isinstance(successes, bool) or int(successes) != successes or not 0 <= successes <= n:
+        raise ScenarioError(f"successes = {successes!r}: need a whole number in 0 .. n = {n}",
+                            field="successes")
+    if not 0.0 < confidence < 1.0:
+        raise ScenarioError(f"confidence = {confidence!r}: must lie in (0, 1)",
+                            field="confidence")
     if n == 0:
         return math.nan, math.nan
-    z = NormalDist().inv_cdf(0.5 + confidence / 2.0)
-    p = successes / n
-    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
-    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
-    # the exact ends at p = 0 and p = 1 (round-off would leave them a few ulps inside)
-    low = 0.0 if successes == 0 else max(0.0, centre - half)
-    high = 1.0 if successes == n else min(1.0, centre + half)
-    return min(low, p), max(high, p)
+    k, n = int(successes), int(n)
+    z = NormalDist().inv_cdf(0.5 + 0.5 * confidence)
+    z2 = z * z
+    centre = (k + 0.5 * z2) / (n + z2)
+    half = z / (n + z2) * math.sqrt(k * (n - k) / n + 0.25 * z2)
+    # the exact ends at k = 0 and k = n (round-off would leave them a few ulps inside)
+    low = 0.0 if k == 0 else max(0.0, centre - half)
+    high = 1.0 if k == n else min(1.0, centre + half)
+    return low, high
 
 
 def failure_counts(failure) -> dict[str, int]:

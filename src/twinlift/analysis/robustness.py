@@ -1,30 +1,59 @@
-"""How much of a real vehicle the controller survives: tracking error and limits, knob by knob.
+"""How much of a real vehicle the controller survives: success probabilities, thresholds and
+tracking error, knob by knob (and two knobs at once).
 
 :func:`robustness_study` varies one knob of the vehicle at a time around the scenario
 (``docs/vehicle.md``), everything else as the scenario has it:
 
 ``motor_time_constant`` (s), ``delay`` (s)
-    larger is harder; the threshold is the **largest** value at which the loop converges;
+    larger is harder;
 ``control_rate`` (Hz)
-    lower is harder; the threshold is the **smallest** rate (bisected over the control period
-    in whole plant steps);
+    lower is harder (the control period in whole plant steps);
 ``thrust_max`` (N)
-    lower is harder; the threshold is the **smallest** limit (also given as a multiple of the
-    hover thrust ``(m_Q + m_r/2) g`` of each quadrotor);
+    lower is harder (also given as a multiple of the hover thrust ``(m_Q + m_r/2) g`` of each
+    quadrotor);
 ``noise`` (SI, rad)
     the standard deviation of white noise on every measured channel (or, when the scenario has
     ``[sensors]``, the factor on its deviations); larger is harder.
 
-For each knob a batch runs the grid of ``points`` values for each noise seed (the curve: the
-time-averaged, the final and the largest ``|e_x|``, and ``converged``, all columns of
-:func:`twinlift.simulate_batch`); then the threshold is bisected from the grid's bracket (the
-last converging value before the first one that does not), several points per batch, until
-the bracket is narrower than ``rel_tol`` of the value (one plant step for the discrete knobs).
-"Converges" is the batch's criterion: completed without a fatal event, and every error norm
-within ``tolerance`` during the final ``window`` seconds. Thresholds are found per seed; their
-spread over the seeds is reported (and is zero when nothing in the run is random). The rows of
-a batch are independent (bit for bit the same in any batch size or thread count), so the
-thresholds do not depend on how the batches are cut.
+For each knob:
+
+1. **Scan.** A batch runs the whole grid of ``points`` values (``spacing``: ``"linear"``,
+   ``"log"``, or ``"auto"``: log when the range spans more than a decade; a range that starts
+   at 0 keeps 0 and spaces the other points geometrically from 1/1000 of the hardest value)
+   for every noise seed.
+2. **Refine.** Every bracket of neighbouring values whose success differs for some seed is
+   bisected (``per_batch`` interior points per bracket, all brackets and seeds in one batch),
+   and so are the brackets that this creates, until each is narrower than ``rel_tol`` of the
+   value (one plant step for the discrete knobs) or ``max_iterations`` batches ran. A bracket
+   in which some seed goes from failure to success in the harder direction is a
+   **non-monotone region** (:attr:`KnobResult.non_monotone`). A change of success hidden
+   between two values that agree is not seen: the grid sets the resolution of the search.
+3. **Probabilities.** At each value run, the success probability over the seeds and its
+   Wilson score interval (:func:`wilson_interval`). Without noise nothing in a run is random
+   (one run per value, bit for bit repeatable): the probability is exactly 0 or 1 and the
+   interval is that point (``deterministic``).
+4. **Thresholds.** :attr:`KnobResult.threshold_level` is the hardest value such that at it and
+   at every easier value run the interval's lower bound is at least ``level``; its bracket is
+   ``[that value, the next harder value run]``. With ``n`` seeds all passing the lower bound is
+   ``n / (n + z²)`` (z = 1.96 at 95 %), so a level above that cannot be reached
+   (``level_reachable`` False, the threshold None); :attr:`KnobResult.threshold_all_pass` (every
+   seed succeeds at it and at every easier value) is always given. The old per-seed
+   ``thresholds`` and ``brackets`` (each seed's last success before its first failure) stay;
+   :attr:`KnobResult.threshold` is still the easiest of them (= ``threshold_all_pass``).
+5. **The scenario's own value** of the knob (:func:`own_value`) and its margin: threshold /
+   own value ("larger is harder") or own value / threshold ("smaller is harder"), a factor.
+
+"Success" is the batch's flag, read through :func:`_succeeded`: the ``success`` column of
+:func:`twinlift.simulate_batch` when the table has one, else ``converged`` (completed without a
+fatal event, and every error norm within ``tolerance`` during the final ``window`` seconds).
+The rows of a batch are independent (bit for bit the same in any batch size or thread count),
+so nothing depends on how the batches are cut.
+
+:func:`robustness_map` runs two knobs at once on a 2-D grid: the success probability per cell.
+
+The scan, its refinement and the Wilson interval live in :mod:`twinlift.analysis.robustness_scan`
+(no simulation), the files and figures in :mod:`twinlift.analysis.robustness_output`; every
+name is importable from here.
 
 The scenario's ``[estimator]`` runs in every row (``twinlift robustness --estimator kalman``):
 with the filter, the ``noise`` knob's rows get the filter's gains for their own noise.
@@ -32,15 +61,29 @@ with the filter, the ``noise`` knob's rows get the filter's gains for their own 
 
 from __future__ import annotations
 
-import json
 import math
 import time
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from twinlift.analysis.robustness_output import (
+    map_as_dict,
+    study_as_dict,
+    write_robustness,
+    write_robustness_map,
+)
+from twinlift.analysis.robustness_scan import (
+    Evaluate,
+    Summary,
+    best_lower_bound,
+    margin,
+    pointwise,
+    scan_and_refine,
+    summarise,
+    wilson_interval,
+)
 from twinlift.errors import ScenarioError
 from twinlift.layout import SENSOR_CHANNELS
 
@@ -54,9 +97,41 @@ DEFAULT_RANGES = {"motor_time_constant": (0.0, 1.0), "delay": (0.0, 0.25),
 #: the noise knob's default range when the scenario has [sensors]: a factor on its deviations
 NOISE_FACTOR_RANGE = (0.0, 30.0)
 
+#: how grid values are spaced
+SPACINGS = ("auto", "linear", "log")
+
+#: a range starting at 0 on a log grid: the first non-zero value is this fraction of the hardest
+LOG_FLOOR = 1e-3
+
 _LABELS = {"motor_time_constant": "motor time constant (s)", "delay": "control delay (s)",
            "control_rate": "control rate (Hz)", "thrust_max": "thrust limit per quadrotor (N)",
            "noise": "noise std on every channel (SI, rad)"}
+
+_UNITS = {"motor_time_constant": "s", "delay": "s", "control_rate": "Hz", "thrust_max": "N",
+          "noise": "SI, rad"}
+
+
+#: what a study counts as success: the verdict (docs/verdict.md) or the old all-norm criterion
+CRITERIA = ("success", "converged")
+
+
+def _succeeded(table, criterion: str = "success") -> np.ndarray:
+    """The batch's success flag per row, (rows,) bool: the ``success`` column of
+    :func:`twinlift.simulate_batch`'s table (the verdict), or with ``criterion="converged"``
+    the old criterion (completed, every error norm within the tolerance over the final window;
+    blind to a flipped vehicle). The one place this module reads it."""
+    column = criterion if criterion in table.columns else "converged"
+    return table[column].to_numpy(bool)
+
+
+def _check_criterion(criterion: str) -> None:
+    if criterion not in CRITERIA:
+        raise ScenarioError(f"criterion = {criterion!r}: allowed: {', '.join(CRITERIA)}",
+                            field="criterion")
+
+# ------------------------------------------------------------------------------------------
+# the knobs on the vehicle
+# ------------------------------------------------------------------------------------------
 
 
 @dataclass(frozen=True)
@@ -97,27 +172,116 @@ def hover_thrust(scenario) -> float:
 
 def _knob(name: str, scenario, rng) -> _Knob:
     dt = scenario.solver.dt
-    lo, hi = rng
+    try:
+        lo, hi = rng
+    except (TypeError, ValueError):
+        raise ScenarioError(f"ranges[{name!r}] = {rng!r}: need (easiest, hardest)",
+                            field=f"ranges.{name}") from None
+    if hi is None or (lo is not None and not (math.isfinite(lo) and math.isfinite(hi))):
+        raise ScenarioError(f"ranges[{name!r}] = {rng!r}: need finite numbers",
+                            field=f"ranges.{name}")
     if name == "delay":
-        return _Knob(name, round(lo / dt), max(1, round(hi / dt)), True)
-    if name == "control_rate":
+        knob = _Knob(name, round(lo / dt), max(1, round(hi / dt)), True)
+    elif name == "control_rate":
         k_lo = 1 if lo is None else max(1, round(1.0 / (lo * dt)))
-        return _Knob(name, k_lo, max(k_lo + 1, round(1.0 / (hi * dt))), True)
-    if name == "thrust_max":  # given as multiples of the hover thrust
+        knob = _Knob(name, k_lo, max(k_lo + 1, round(1.0 / (hi * dt))), True)
+    elif name == "thrust_max":  # given as multiples of the hover thrust
+        if lo is None or lo <= 0 or hi <= 0:
+            raise ScenarioError(f"ranges['thrust_max'] = {rng!r}: multiples of the hover "
+                                "thrust must be > 0", field="ranges.thrust_max")
         f = hover_thrust(scenario)
-        return _Knob(name, 1.0 / (lo * f), 1.0 / (hi * f), False)
-    return _Knob(name, float(lo), float(hi), False)
+        knob = _Knob(name, 1.0 / (lo * f), 1.0 / (hi * f), False)
+    else:
+        knob = _Knob(name, float(lo), float(hi), False)
+    if not (knob.lo >= 0 and knob.hi > knob.lo):
+        word = "smaller" if name in ("control_rate", "thrust_max") else "larger"
+        raise ScenarioError(f"ranges[{name!r}] = {rng!r}: the hardest value must be {word} "
+                            "than the easiest (and a lag, delay or noise >= 0)",
+                            field=f"ranges.{name}")
+    return knob
 
 
-def _grid(knob: _Knob, points: int) -> np.ndarray:
-    if knob.discrete:
-        return np.unique(np.round(np.linspace(knob.lo, knob.hi, points))).astype(float)
-    return np.linspace(knob.lo, knob.hi, points)
+def _log_spaced(lo: float, hi: float, spacing: str) -> bool:
+    """Whether an axis from ``lo`` to ``hi`` (x, ``0 <= lo < hi``) gets a log grid."""
+    if spacing not in SPACINGS:
+        raise ScenarioError(f"spacing = {spacing!r}: allowed {', '.join(SPACINGS)}",
+                            field="spacing")
+    if spacing == "auto":
+        return lo == 0.0 or hi / lo > 10.0
+    return spacing == "log"
+
+
+def _axis_grid(lo: float, hi: float, points: int, log: bool, discrete: bool) -> np.ndarray:
+    """``points`` values from ``lo`` to ``hi`` (x); on a log grid a zero ``lo`` stays and the
+    other values run geometrically from ``LOG_FLOOR·hi`` (at least one step if discrete)."""
+    if not log:
+        xs = np.linspace(lo, hi, points)
+    elif lo == 0.0:
+        floor = max(1.0, LOG_FLOOR * hi) if discrete else LOG_FLOOR * hi
+        xs = np.concatenate([[0.0], np.geomspace(floor, hi, points - 1)])
+    else:
+        xs = np.geomspace(lo, hi, points)
+    if discrete:
+        xs = np.round(xs)
+    return np.unique(xs).astype(float)
+
+
+def _grid(knob: _Knob, points: int, spacing: str = "linear") -> np.ndarray:
+    return _axis_grid(knob.lo, knob.hi, points, _log_spaced(knob.lo, knob.hi, spacing),
+                      knob.discrete)
+
+
+def own_value(name: str, scenario) -> tuple[float | None, str]:
+    """The scenario's own value of a knob (its unit) and a note: the lag and the delay as set
+    (0: an ideal vehicle), the control rate (every plant step: the plant rate ``1/dt``), the
+    thrust limit (None: no limit), the noise (with ``[sensors]``: the factor 1 on its own
+    deviations, else 0)."""
+    v, dt = scenario.vehicle, scenario.solver.dt
+    if name == "motor_time_constant":
+        tau = float(v.motor_time_constant)
+        return tau, "no motor lag" if tau == 0 else "vehicle.motor_time_constant"
+    if name == "delay":
+        d = float(v.delay)
+        return d, "no delay" if d == 0 else "vehicle.delay"
+    if name == "control_rate":
+        rate = 1.0 / (v.control_steps(dt) * dt)
+        return rate, ("every plant step" if v.control_rate is None else "vehicle.control_rate")
+    if name == "thrust_max":
+        if v.thrust_max is None:
+            return None, "no thrust limit"
+        return float(v.thrust_max), "vehicle.thrust_max"
+    if scenario.sensors.active:
+        return 1.0, "the scenario's own [sensors] deviations"
+    return 0.0, "exact measurements"
+
+
+# ------------------------------------------------------------------------------------------
+# the study
+# ------------------------------------------------------------------------------------------
 
 
 @dataclass
 class KnobResult:
-    """One knob's curve (the grid) and its thresholds per seed."""
+    """One knob: the curve, the success probability per value, the thresholds.
+
+    Per-seed fields (``[seed][point]``, every value run, ascending in difficulty):
+    ``values`` (the knob's unit), ``mean_e_x``/``final_e_x``/``max_e_x`` (m), ``converged``
+    (the success flag of :func:`_succeeded`: the batch's ``success`` column when it has one,
+    else ``converged``), ``completed`` (no fatal event). ``thresholds``/``brackets`` per seed:
+    that seed's last success before its first failure and that failure (None: off the grid).
+
+    Per value (``value_run`` ascending in difficulty, the knob's unit): ``successes`` of
+    ``trials`` seeds, ``probability``, ``ci_low``/``ci_high`` (the Wilson interval at
+    ``confidence``; the point itself when ``deterministic``).
+
+    Thresholds (the knob's unit): ``threshold_level`` (None when ``level_reachable`` is False
+    or the easiest value already misses the level) with ``threshold_level_bracket``
+    ``[last value meeting the level, first not]``, ``threshold_all_pass`` with its bracket;
+    a bracket's second entry None: every value run meets it (the threshold is ``>=`` it).
+    ``non_monotone``: the brackets where some seed fails at the easier and succeeds at the
+    harder value (``{"easier", "harder", "seeds"}``). ``own_value`` (None: no such limit),
+    ``own_note``, and ``margin`` (a factor, :func:`margin`) of ``margin_of``'s threshold.
+    """
 
     knob: str
     label: str
@@ -127,13 +291,38 @@ class KnobResult:
     mean_e_x: list[list[float]]  # [seed][point], m
     final_e_x: list[list[float]]
     max_e_x: list[list[float]]
-    converged: list[list[bool]]
+    converged: list[list[bool]]  # the success flag (see the class docstring)
     completed: list[list[bool]]  # no fatal event (a run that stops has no meaningful mean)
-    thresholds: list[float | None]  # per seed: the hardest converging value (None: none)
-    brackets: list[list[float | None]]  # per seed: [converges, does not] (None: off the grid)
+    thresholds: list[float | None]  # per seed: the hardest value before its first failure
+    brackets: list[list[float | None]]  # per seed: [succeeds, does not] (None: off the grid)
     runs: int = 0
     elapsed_s: float = 0.0
     extra: dict[str, Any] = field(default_factory=dict)
+    unit: str = ""
+    spacing: str = "linear"  # of the scan grid
+    grid: list[float] = field(default_factory=list)  # the scan grid, easiest first
+    value_run: list[float] = field(default_factory=list)  # every value run, easiest first
+    successes: list[int] = field(default_factory=list)
+    trials: list[int] = field(default_factory=list)
+    probability: list[float] = field(default_factory=list)
+    ci_low: list[float] = field(default_factory=list)
+    ci_high: list[float] = field(default_factory=list)
+    deterministic: bool = True
+    confidence: float = 0.95
+    level: float = 0.95
+    level_reachable: bool = True
+    best_lower_bound: float = 1.0
+    threshold_level: float | None = None
+    threshold_level_bracket: list[float | None] = field(default_factory=lambda: [None, None])
+    threshold_all_pass: float | None = None
+    threshold_all_pass_bracket: list[float | None] = field(
+        default_factory=lambda: [None, None])
+    non_monotone: list[dict[str, Any]] = field(default_factory=list)
+    own_value: float | None = None
+    own_note: str = ""
+    margin: float | None = None
+    margin_of: str = ""  # "level" or "all seeds pass"
+    batches: int = 0
 
     @property
     def threshold(self) -> float | None:
@@ -150,58 +339,43 @@ class KnobResult:
         return None if any(v is None for v in t) else float(max(t) - min(t))
 
 
-def _batch(scenario, knob: _Knob, pairs, tolerance, window, threads):
-    """simulate_batch of the ``(seed, x)`` pairs (seed None: the scenario's); the table."""
+def _table(scenario, rows: list[dict], tolerance, window, threads):
+    """simulate_batch of the sample columns ``rows``; the table."""
     import pandas as pd
 
     from twinlift.batch import simulate_batch
 
-    rows = []
-    for seed, x in pairs:
-        row = knob.columns(float(x), scenario)
-        if seed is not None:
-            row["sensors.seed"] = seed
-        rows.append(row)
     table = pd.DataFrame(rows, index=pd.RangeIndex(len(rows), name="sample"))
     return simulate_batch(scenario, table, tolerance=tolerance, window=window, threads=threads,
                           progress=False)
 
 
-def _bracket(xs: np.ndarray, ok: np.ndarray) -> tuple[float | None, float | None]:
-    """(last converging x before the first failure, that failure) along ``xs`` (ascending)."""
-    bad = np.flatnonzero(~ok)
-    if bad.size == 0:
-        return float(xs[-1]), None
-    first = int(bad[0])
-    return (float(xs[first - 1]) if first > 0 else None), float(xs[first])
+def _row(columns: dict[str, float], seed) -> dict[str, float]:
+    if seed is not None:
+        columns["sensors.seed"] = seed
+    return columns
 
 
-def _run_points(scenario, knob: _Knob, points, run_seeds, curve, tolerance, window, threads):
-    """Run the ``(seed position, x)`` points in one batch, store their metrics in ``curve``
-    and return whether each converged (in the order of ``points``)."""
-    table = _batch(scenario, knob, [(run_seeds[s], x) for s, x in points], tolerance, window,
-                   threads)
-    converged = table["converged"].to_numpy(bool)
-    completed = (table["status"] == "completed").to_numpy(bool)
-    metrics = table[["mean.e_x", "final.e_x", "max.e_x"]].to_numpy(float)
-    for i, (s, x) in enumerate(points):
-        curve[s][float(x)] = (*(float(v) for v in metrics[i]), bool(converged[i]),
-                              bool(completed[i]))
-    return converged
+def _simulated(scenario, knob: _Knob, run_seeds, curve, tolerance, window, threads,
+               criterion: str = "success") -> Evaluate:
+    """An :data:`Evaluate` that runs the ``(seed position, x)`` pairs in one batch and keeps
+    each run's metrics in ``curve[seed position][x]``."""
+
+    def evaluate(pairs):
+        table = _table(scenario, [_row(knob.columns(float(x), scenario), run_seeds[s])
+                                  for s, x in pairs], tolerance, window, threads)
+        ok = _succeeded(table, criterion)
+        completed = (table["status"] == "completed").to_numpy(bool)
+        metrics = table[["mean.e_x", "final.e_x", "max.e_x"]].to_numpy(float)
+        for i, (s, x) in enumerate(pairs):
+            curve[s][float(x)] = (*(float(v) for v in metrics[i]), bool(ok[i]),
+                                  bool(completed[i]))
+        return ok
+
+    return evaluate
 
 
-def robustness_study(scenario, knobs=KNOBS, *, points: int = 9, seeds=(0, 1, 2),
-                     ranges: dict | None = None, rel_tol: float = 0.01, per_batch: int = 3,
-                     max_iterations: int = 12, tolerance: float = 0.05, window: float = 1.0,
-                     threads: int | None = None) -> dict[str, KnobResult]:
-    """Curves and thresholds of each knob (module docstring); ``{knob: KnobResult}``.
-
-    ``ranges`` overrides :data:`DEFAULT_RANGES` per knob as ``(easiest, hardest)``:
-    seconds for the lag and the delay, Hz for the rate (easiest ``None``: every plant step),
-    multiples of the hover thrust for ``thrust_max``, the noise std for ``noise`` (with
-    ``[sensors]`` in the scenario: the factor on its deviations, default 0 → 30).
-    ``seeds`` are the measurement-noise seeds (used when the scenario or the knob has noise).
-    """
+def _check_study_args(scenario, knobs, points, rel_tol, level, confidence):
     from twinlift.scenario import Scenario
 
     if not isinstance(scenario, Scenario):
@@ -219,10 +393,54 @@ def robustness_study(scenario, knobs=KNOBS, *, points: int = 9, seeds=(0, 1, 2),
         raise ScenarioError(f"points = {points}: need at least 3", field="points")
     if not 0.0 < rel_tol < 1.0:
         raise ScenarioError(f"rel_tol = {rel_tol!r}: must lie in (0, 1)", field="rel_tol")
-    given = dict(ranges or {})
+    if not 0.0 < level <= 1.0:
+        raise ScenarioError(f"level = {level!r}: must lie in (0, 1]", field="level")
+    if not 0.0 < confidence < 1.0:
+        raise ScenarioError(f"confidence = {confidence!r}: must lie in (0, 1)",
+                            field="confidence")
+
+
+def _ranges(scenario, given: dict | None) -> dict:
+    given = dict(given or {})
+    unknown = [k for k in given if k not in KNOBS]
+    if unknown:
+        raise ScenarioError(f"ranges: unknown knob {unknown[0]!r}; allowed {', '.join(KNOBS)}",
+                            field="ranges")
     ranges = {**DEFAULT_RANGES, **given}
     if scenario.sensors.active and "noise" not in given:
         ranges["noise"] = NOISE_FACTOR_RANGE  # a factor on the scenario's own deviations
+    return ranges
+
+
+def _label(name: str, scenario) -> str:
+    if name == "noise" and scenario.sensors.active:
+        return "factor on the scenario's noise deviations"
+    return _LABELS[name]
+
+
+def robustness_study(scenario, knobs=KNOBS, *, points: int = 9, seeds=(0, 1, 2),
+                     ranges: dict | None = None, rel_tol: float = 0.01, per_batch: int = 3,
+                     max_iterations: int = 12, tolerance: float = 0.05, window: float = 1.0,
+                     threads: int | None = None, spacing: str = "auto", level: float = 0.95,
+                     confidence: float = 0.95, criterion: str = "success"
+                     ) -> dict[str, KnobResult]:
+    """Curves, success probabilities and thresholds of each knob (module docstring);
+    ``{knob: KnobResult}``.
+
+    ``ranges`` overrides :data:`DEFAULT_RANGES` per knob as ``(easiest, hardest)``:
+    seconds for the lag and the delay, Hz for the rate (easiest ``None``: every plant step),
+    multiples of the hover thrust for ``thrust_max``, the noise std for ``noise`` (with
+    ``[sensors]`` in the scenario: the factor on its deviations, default 0 → 30).
+    ``seeds`` are the measurement-noise seeds (used when the scenario or the knob has noise).
+    ``spacing`` of the grid: ``"auto"`` (log when the range spans more than a decade or starts
+    at 0), ``"linear"``, ``"log"``. ``level``: the success probability whose Wilson lower bound
+    (at ``confidence``) the threshold must reach. ``criterion``: ``"success"`` (the verdict of
+    ``docs/verdict.md``: a flipped vehicle fails) or ``"converged"`` (the old all-norm
+    criterion, for comparison).
+    """
+    _check_study_args(scenario, knobs, points, rel_tol, level, confidence)
+    _check_criterion(criterion)
+    ranges = _ranges(scenario, ranges)
     seeds = [int(s) for s in seeds] or [0]
     out: dict[str, KnobResult] = {}
     for name in knobs:
@@ -230,161 +448,144 @@ def robustness_study(scenario, knobs=KNOBS, *, points: int = 9, seeds=(0, 1, 2),
         knob = _knob(name, scenario, ranges[name])
         noisy = name == "noise" or scenario.sensors.active
         run_seeds = seeds if noisy else [None]
-        xs = _grid(knob, points)
+        xs = _grid(knob, points, spacing)
         curve: list[dict[float, tuple]] = [{} for _ in run_seeds]  # per seed: x -> metrics
-        ok = _run_points(scenario, knob, [(s, x) for s in range(len(run_seeds)) for x in xs],
-                         run_seeds, curve, tolerance, window, threads)
-        brackets = [list(_bracket(xs, ok[s * len(xs):(s + 1) * len(xs)]))
-                    for s in range(len(run_seeds))]
-        for _ in range(max_iterations):
-            # per_batch interior points of every open bracket, every seed in one batch
-            trial = {}
-            for s, (a, b) in enumerate(brackets):
-                if a is None or b is None or _narrow(knob, a, b, rel_tol):
-                    continue
-                inner = np.linspace(a, b, per_batch + 2)[1:-1]
-                if knob.discrete:
-                    inner = np.unique(np.round(inner))
-                    inner = inner[(inner > a) & (inner < b)]
-                trial[s] = inner
-            if not trial:
-                break
-            converged = _run_points(scenario, knob, [(s, x) for s, inner in trial.items()
-                                                     for x in inner],
-                                    run_seeds, curve, tolerance, window, threads)
-            at = 0
-            for s, inner in trial.items():
-                a, b = brackets[s]
-                sub = converged[at:at + inner.size]
-                at += inner.size
-                grid = np.concatenate([[a], inner, [b]])
-                brackets[s] = list(_bracket(grid, np.concatenate([[True], sub, [False]])))
-        columns = {name_: [[] for _ in run_seeds] for name_ in (
-            "values", "mean", "final", "max", "converged", "completed")}
-        for s, points_of_seed in enumerate(curve):
-            for x in sorted(points_of_seed):
-                mean, final, largest, conv, done = points_of_seed[x]
-                for key, v in zip(("values", "mean", "final", "max", "converged", "completed"),
-                                  (knob.value(x, scenario), mean, final, largest, conv, done),
-                                  strict=True):
-                    columns[key][s].append(v)
-        as_value = [[None if v is None else knob.value(v, scenario) for v in b]
-                    for b in brackets]
-        result = KnobResult(
-            knob=name, label=("factor on the scenario's noise deviations"
-                              if name == "noise" and scenario.sensors.active else _LABELS[name]),
-            harder="smaller" if name in ("control_rate", "thrust_max") else "larger",
-            values=columns["values"], seeds=[s for s in run_seeds if s is not None],
-            mean_e_x=columns["mean"], final_e_x=columns["final"], max_e_x=columns["max"],
-            converged=columns["converged"], completed=columns["completed"],
-            thresholds=[b[0] for b in as_value], brackets=as_value,
-            runs=sum(len(c) for c in curve), elapsed_s=time.perf_counter() - start)
-        if name == "thrust_max":
-            f = hover_thrust(scenario)
-            result.extra = {"hover_thrust_N": f, "thresholds_over_hover": [
-                None if t is None else t / f for t in result.thresholds]}
+        state, batches = scan_and_refine(
+            _simulated(scenario, knob, run_seeds, curve, tolerance, window, threads, criterion),
+            xs,
+            len(run_seeds), rel_tol=rel_tol, per_batch=per_batch,
+            max_iterations=max_iterations, discrete=knob.discrete)
+        summary = summarise(state, level=level, confidence=confidence,
+                            deterministic=not noisy)
+        result = _knob_result(name, knob, scenario, curve, run_seeds, summary, xs)
+        result.spacing = "log" if _log_spaced(knob.lo, knob.hi, spacing) else "linear"
+        result.batches = batches
+        result.elapsed_s = time.perf_counter() - start
         out[name] = result
     return out
 
 
-def _narrow(knob: _Knob, a: float, b: float, rel_tol: float) -> bool:
-    if knob.discrete:
-        return b - a <= 1.0
-    return b - a <= rel_tol * max(abs(a), abs(b))
+def _knob_result(name, knob, scenario, curve, run_seeds, summary: Summary, grid) -> KnobResult:
+    """The :class:`KnobResult` of a scan (values in the knob's own unit)."""
+    def val(x):
+        return None if x is None else knob.value(x, scenario)
+
+    columns = {k: [[] for _ in run_seeds] for k in (
+        "values", "mean", "final", "max", "converged", "completed")}
+    for s, points_of_seed in enumerate(curve):
+        for x in sorted(points_of_seed):
+            mean, final, largest, conv, done = points_of_seed[x]
+            for key, v in zip(("values", "mean", "final", "max", "converged", "completed"),
+                              (knob.value(x, scenario), mean, final, largest, conv, done),
+                              strict=True):
+                columns[key][s].append(v)
+    seeds = [s for s in run_seeds if s is not None]
+    brackets = [[val(a), val(b)] for a, b in summary.seed_brackets]
+    harder = "smaller" if name in ("control_rate", "thrust_max") else "larger"
+    result = KnobResult(
+        knob=name, label=_label(name, scenario), harder=harder,
+        values=columns["values"], seeds=seeds, mean_e_x=columns["mean"],
+        final_e_x=columns["final"], max_e_x=columns["max"], converged=columns["converged"],
+        completed=columns["completed"], thresholds=[b[0] for b in brackets],
+        brackets=brackets, runs=sum(len(c) for c in curve),
+        unit="factor" if name == "noise" and scenario.sensors.active else _UNITS[name],
+        grid=[knob.value(x, scenario) for x in grid],
+        value_run=[knob.value(x, scenario) for x in summary.xs],
+        successes=summary.successes, trials=summary.trials,
+        probability=[k / n for k, n in zip(summary.successes, summary.trials, strict=True)],
+        ci_low=[lo for lo, _ in summary.ci], ci_high=[hi for _, hi in summary.ci],
+        deterministic=len(run_seeds) == 1 and run_seeds[0] is None,
+        level=summary.level, level_reachable=summary.level_reachable,
+        best_lower_bound=summary.best_lower_bound,
+        threshold_level=val(summary.level_bracket[0]),
+        threshold_level_bracket=[val(x) for x in summary.level_bracket],
+        threshold_all_pass=val(summary.all_pass_bracket[0]),
+        threshold_all_pass_bracket=[val(x) for x in summary.all_pass_bracket],
+        non_monotone=[{"easier": val(r["easier"]), "harder": val(r["harder"]),
+                       "seeds": [run_seeds[s] for s in r["seeds"]]}
+                      for r in summary.non_monotone])
+    result.own_value, result.own_note = own_value(name, scenario)
+    best = result.threshold_level if result.level_reachable else result.threshold_all_pass
+    result.margin_of = "level" if result.level_reachable else "all seeds pass"
+    result.margin = margin(best, result.own_value, harder)
+    if name == "thrust_max":
+        f = hover_thrust(scenario)
+        result.extra = {"hover_thrust_N": f, "thresholds_over_hover": [
+            None if t is None else t / f for t in result.thresholds]}
+    return result
 
 
-def _json(v):
-    if isinstance(v, float) and not math.isfinite(v):
-        return None
-    if isinstance(v, list):
-        return [_json(u) for u in v]
-    return v
+# ------------------------------------------------------------------------------------------
+# two knobs at once
+# ------------------------------------------------------------------------------------------
 
 
-def study_as_dict(study: dict[str, KnobResult], scenario) -> dict[str, Any]:
-    """The study as JSON-ready data (non-finite numbers become null)."""
-    knobs = {}
-    for name, r in study.items():
-        knobs[name] = {k: _json(v) for k, v in r.__dict__.items()}
-        knobs[name].update(threshold=r.threshold, spread=r.spread)
-    return {"scenario": scenario.name, "knobs": knobs}
+@dataclass
+class MapResult:
+    """Two knobs on a 2-D grid: the success probability per cell.
+
+    ``x_values`` (``knob_x``'s unit, easiest first), ``y_values`` (``knob_y``'s); per cell
+    ``[iy][ix]``: ``successes`` of ``trials`` seeds, ``probability``, and the Wilson interval
+    ``ci_low``/``ci_high`` at ``confidence`` (the point itself when ``deterministic``)."""
+
+    knob_x: str
+    knob_y: str
+    label_x: str
+    label_y: str
+    x_values: list[float]
+    y_values: list[float]
+    seeds: list[int]
+    successes: list[list[int]]
+    trials: int
+    probability: list[list[float]]
+    ci_low: list[list[float]]
+    ci_high: list[list[float]]
+    deterministic: bool
+    confidence: float = 0.95
+    own_x: float | None = None
+    own_y: float | None = None
+    runs: int = 0
+    elapsed_s: float = 0.0
 
 
-def _knob_panel(ax, name: str, r: KnobResult) -> None:
-    """One knob: time-averaged |e_x| of the completed runs against the knob, per seed (log);
-    runs that converge as dots, completed runs that do not as crosses, stopped (diverged) runs
-    as triangles on the top edge; the per-seed thresholds dashed."""
-    finite = [v for s in range(len(r.values)) for v, done in
-              zip(r.mean_e_x[s], r.completed[s], strict=True) if done and v > 0]
-    top = 3.0 * max(finite) if finite else 1.0
-    for s, seed in enumerate(r.seeds or [None]):
-        x = np.asarray(r.values[s])
-        y = np.asarray(r.mean_e_x[s], dtype=float)
-        ok = np.asarray(r.converged[s], dtype=bool)
-        done = np.asarray(r.completed[s], dtype=bool)
-        line, = ax.plot(x[done], y[done], "-", lw=1,
-                        label="seed " + str(seed) if seed is not None else None)
-        ax.plot(x[ok], y[ok], "o", ms=3, color=line.get_color())
-        ax.plot(x[done & ~ok], y[done & ~ok], "x", ms=6, color=line.get_color())
-        ax.plot(x[~done], np.full((~done).sum(), top), "^", ms=5, color=line.get_color())
-    for t in {t for t in r.thresholds if t is not None}:
-        ax.axvline(t, color="k", ls="--", lw=0.8)
-    ax.set_yscale("log")
-    if name in ("control_rate", "thrust_max"):
-        ax.set_xscale("log")
-    ax.set_xlabel(r.label)
-    ax.set_ylabel("time-averaged |e_x| (m)")
-    limit = r.threshold
-    word = "largest" if r.harder == "larger" else "smallest"
-    ax.set_title(f"{name}: {word} converging value "
-                 + (f"{limit:.4g}" if limit is not None else "none"), fontsize=9)
-    ax.grid(True, which="both", alpha=0.3)
-    from matplotlib.lines import Line2D
-
-    keys = [Line2D([], [], ls="", marker=m, color="0.3", label=t) for m, t in (
-        ("o", "converges"), ("x", "completes, not within tolerance"),
-        ("^", "stopped (diverged), drawn at the top"))]
-    handles, _ = ax.get_legend_handles_labels()
-    ax.legend(handles=handles + keys, fontsize=6.5)
-
-
-def write_robustness(study: dict[str, KnobResult], scenario, out: str | Path,
-                     formats=("png",)) -> dict[str, Path]:
-    """``robustness.json``, ``robustness.csv`` (every curve point) and ``robustness.<fmt>``
-    (one panel per knob: time-averaged |e_x| per seed on a log axis, the points that do not
-    converge crossed, the thresholds dashed) into ``out``."""
-    import pandas as pd
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    paths = {"json": out / "robustness.json", "csv": out / "robustness.csv"}
-    paths["json"].write_text(json.dumps(study_as_dict(study, scenario), indent=2,
-                                        allow_nan=False) + "\n")
-    rows = []
-    for name, r in study.items():
-        for s, seed in enumerate(r.seeds or [None]):
-            for i, v in enumerate(r.values[s]):
-                rows.append({"knob": name, "value": v, "seed": seed,
-                             "mean.e_x": r.mean_e_x[s][i], "final.e_x": r.final_e_x[s][i],
-                             "max.e_x": r.max_e_x[s][i], "converged": r.converged[s][i],
-                             "completed": r.completed[s][i]})
-    pd.DataFrame(rows).to_csv(paths["csv"], index=False)
-    k = len(study)
-    cols = min(3, k)
-    nrows = math.ceil(k / cols)
-    fig = Figure(figsize=(4.6 * cols, 3.6 * nrows), layout="constrained")
-    FigureCanvasAgg(fig)
-    for i, (name, r) in enumerate(study.items()):
-        _knob_panel(fig.add_subplot(nrows, cols, i + 1), name, r)
-    fig.suptitle(f"{scenario.name}: tracking error and convergence, one knob at a time",
-                 fontsize=10)
-    for ext in formats:
-        paths[ext] = out / f"robustness.{ext}"
-        fig.savefig(paths[ext], dpi=120, bbox_inches="tight")
-    return paths
+def robustness_map(scenario, knob_x: str, knob_y: str, *, points: int = 7, seeds=(0, 1, 2),
+                   ranges: dict | None = None, spacing: str = "auto",
+                   tolerance: float = 0.05, window: float = 1.0, confidence: float = 0.95,
+                   threads: int | None = None, criterion: str = "success") -> MapResult:
+    """The success probability on a ``points × points`` grid of two knobs (each spaced as in
+    :func:`robustness_study`, ranges likewise), every seed in every cell, one batch."""
+    _check_study_args(scenario, (knob_x, knob_y), points, 0.5, 0.5, confidence)
+    _check_criterion(criterion)
+    if knob_x == knob_y:
+        raise ScenarioError(f"map = {knob_x},{knob_y}: need two different knobs", field="map")
+    ranges = _ranges(scenario, ranges)
+    start = time.perf_counter()
+    kx, ky = (_knob(k, scenario, ranges[k]) for k in (knob_x, knob_y))
+    gx, gy = _grid(kx, points, spacing), _grid(ky, points, spacing)
+    noisy = "noise" in (knob_x, knob_y) or scenario.sensors.active
+    run_seeds = ([int(s) for s in seeds] or [0]) if noisy else [None]
+    rows = [_row({**kx.columns(float(x), scenario), **ky.columns(float(y), scenario)}, seed)
+            for y in gy for x in gx for seed in run_seeds]
+    ok = _succeeded(_table(scenario, rows, tolerance, window, threads), criterion)
+    n = len(run_seeds)
+    k = ok.reshape(len(gy), len(gx), n).sum(axis=2)
+    if noisy:
+        ci = [[wilson_interval(int(c), n, confidence) for c in row] for row in k]
+    else:
+        ci = [[(float(c), float(c)) for c in row] for row in k]
+    return MapResult(
+        knob_x=knob_x, knob_y=knob_y, label_x=_label(knob_x, scenario),
+        label_y=_label(knob_y, scenario),
+        x_values=[kx.value(x, scenario) for x in gx], y_values=[ky.value(y, scenario) for y in gy],
+        seeds=[s for s in run_seeds if s is not None], successes=k.tolist(), trials=n,
+        probability=(k / n).tolist(), ci_low=[[lo for lo, _ in r] for r in ci],
+        ci_high=[[hi for _, hi in r] for r in ci], deterministic=not noisy,
+        confidence=confidence, own_x=own_value(knob_x, scenario)[0],
+        own_y=own_value(knob_y, scenario)[0], runs=len(rows),
+        elapsed_s=time.perf_counter() - start)
 
 
-__all__ = ["DEFAULT_RANGES", "KNOBS", "KnobResult", "hover_thrust", "robustness_study",
-           "study_as_dict", "write_robustness"]
+__all__ = ["DEFAULT_RANGES", "KNOBS", "SPACINGS", "KnobResult", "MapResult", "Summary",
+           "best_lower_bound", "hover_thrust", "margin", "map_as_dict", "own_value",
+           "pointwise", "robustness_map", "robustness_study", "scan_and_refine", "study_as_dict",
+           "summarise", "wilson_interval", "write_robustness", "write_robustness_map"]
