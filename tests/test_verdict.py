@@ -249,3 +249,20 @@ def test_runs_without_the_attitude_layer_have_no_moments():
     result = _quiet(tl.simulate, tl.Scenario.preset("paper").replace({"solver.duration": 0.1}))
     assert result.applied_moments is None
     assert result.summary()["moment_peak"] == [None, None]
+
+
+@pytest.mark.parametrize("integrator, rtol", [("rk4-zoh", 5e-3), ("rk4", 3e-2)])
+def test_paper_full_peak_moments_are_those_of_the_recorded_rates(integrator, rtol):
+    """The paper-full preset: the peak applied moment per quadrotor equals the peak of
+    J (Ω_{k+1} − Ω_k)/h + Ω_k × J Ω_k of the recorded rates within the integrator's error.
+    rk4-zoh holds M_k over the step (the gap is the gyroscopic term's change, 0.2 %); rk4
+    re-evaluates the controller at every stage, so M varies inside the step (2 % at h = 1 ms)."""
+    sc = tl.Scenario.preset("paper-full").replace({"solver.integrator": integrator})
+    result = _quiet(tl.simulate, sc)
+    J = np.asarray(sc.params.J_Q)
+    W = result.body_rates
+    rebuilt = (np.einsum("ab,kjb->kja", J, W[1:] - W[:-1]) / sc.solver.dt
+               + np.cross(W[:-1], np.einsum("ab,kjb->kja", J, W[:-1])))
+    peak = np.asarray(result.summary()["moment_peak"])
+    np.testing.assert_allclose(np.linalg.norm(rebuilt, axis=2).max(axis=0), peak, rtol=rtol)
+    assert peak.min() > 10.0  # a real transient, not a comparison of zeros
