@@ -123,3 +123,18 @@ def test_paper_realistic_tracks_with_its_gains_and_not_with_the_papers():
     assert rms_tail(good) < 5e-3
     assert rms_tail(bad) > 0.1
     assert max(good.summary()["limited_fraction"]["thrust"]) > 0.0  # the limit is reached
+
+
+def test_a_scenario_on_rk4_runs_as_rk4_zoh_with_a_note(tmp_path, capsys):
+    """paper-full's rk4 has no held vehicle inputs: the command runs it as rk4-zoh and says so
+    (an explicit --integrator is taken as given)."""
+    path = tmp_path / "full.toml"
+    path.write_text(tl.Scenario.preset("paper-full").replace({"solver.duration": 0.3}).to_toml())
+    out = tmp_path / "rob"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        assert main(["robustness", str(path), "--knobs", "delay", "--points", "3", "--seeds",
+                     "1", "--out", str(out)]) == 0
+    err = capsys.readouterr().err
+    assert "rk4 -> rk4-zoh" in err
+    assert json.loads((out / "robustness.json").read_text())["knobs"]["delay"]["values"]

@@ -68,7 +68,8 @@ def add_robustness_parser(subparsers) -> argparse.ArgumentParser:
                         "(robustness_map.json/.csv/.png) instead of the one-knob study")
     p.add_argument("--map-points", type=int, default=7, help="grid points per map axis (>= 3)")
     p.add_argument("--integrator", choices=("euler", "rk4-zoh"),
-                   help="time integrator (the vehicle holds its inputs over each step)")
+                   help="time integrator (the vehicle holds its inputs over each step; a "
+                        "scenario's rk4 runs as rk4-zoh unless given)")
     p.add_argument("--duration", type=positive_float, help="final time, s")
     p.add_argument("--estimator", choices=("none", "kalman"),
                    help="the estimator between the measurement and the law (default: the "
@@ -189,6 +190,12 @@ def cmd_robustness(args) -> int:
             ("integrator", args.integrator), ("duration", args.duration)) if value is not None}
         if args.estimator is not None:
             changes["estimator.kind"] = args.estimator
+        if args.integrator is None and scenario.solver.integrator == "rk4":
+            # the knobs are a vehicle's, and a vehicle holds its inputs over each step: rk4's
+            # stage-wise controller has no such thing (paper-full's default)
+            changes["solver.integrator"] = "rk4-zoh"
+            print("note: solver.integrator rk4 -> rk4-zoh (a vehicle holds its inputs over "
+                  "each step; --integrator to choose)", file=sys.stderr)
         if changes:
             scenario = scenario.replace(changes)
         ranges = _parse_ranges(args.ranges)
