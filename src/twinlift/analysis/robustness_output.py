@@ -138,7 +138,7 @@ def _knob_panel(ax, name: str, r: KnobResult) -> None:
     from matplotlib.lines import Line2D
 
     keys = [Line2D([], [], ls="", marker=m, color="0.3", label=t) for m, t in (
-        ("o", "succeeds"), ("x", "completes, not within tolerance"),
+        ("o", "succeeds"), ("x", "completes, but fails (tilt, slack, tracking, ...)"),
         ("^", "stopped (diverged), drawn at the top"))]
     handles, _ = ax.get_legend_handles_labels()
     ax.legend(handles=handles + keys, fontsize=6.5)
