@@ -266,3 +266,20 @@ def test_paper_full_peak_moments_are_those_of_the_recorded_rates(integrator, rto
     peak = np.asarray(result.summary()["moment_peak"])
     np.testing.assert_allclose(np.linalg.norm(rebuilt, axis=2).max(axis=0), peak, rtol=rtol)
     assert peak.min() > 10.0  # a real transient, not a comparison of zeros
+
+
+def test_every_failure_text_is_one_of_the_fixed_categories():
+    """The batch column is a categorical with fixed categories, so any two batch tables (rows
+    of one sweep, subsets, threads) have the same dtype and concatenate."""
+    from twinlift.verdict import FAILURE_CATEGORIES
+
+    assert len(set(FAILURE_CATEGORIES)) == 2 ** len(REASONS) and FAILURE_CATEGORIES[0] == ""
+    times = ("tilt_time", "slack_time", "limit_time", "thrust_time", "track_time")
+    rng = np.random.default_rng(0)
+    q = {k: np.where(rng.random(200) < 0.5, 9.5, np.nan) for k in times}
+    q["fatal_time"] = np.full(200, 3.0)
+    q["t_last"] = np.full(200, 10.0)
+    out = judge(q, SuccessCriteria(thrust_max=1.0), completed=rng.random(200) < 0.7,
+                duration=10.0)
+    assert set(out["failure"]) <= set(FAILURE_CATEGORIES)
+    assert len(set(out["failure"])) > 10

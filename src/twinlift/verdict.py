@@ -44,6 +44,12 @@ from twinlift.params import Frozen, NonNegativeReal, PositiveReal
 #: the criteria, in the order a failure message lists them
 REASONS = ("stopped", "tilt", "slack", "saturated", "thrust", "tracking")
 
+#: every value a ``failure`` column can hold ("" and each +-join of REASONS in their order): the
+#: fixed categories of the batch tables' categorical column (the same dtype for any rows)
+FAILURE_CATEGORIES: tuple[str, ...] = tuple(
+    "+".join(r for i, r in enumerate(REASONS) if mask >> i & 1)
+    for mask in range(2 ** len(REASONS)))
+
 #: what each reason means, for tables and messages
 REASON_TEXT = {
     "stopped": "a fatal event stopped the run",

@@ -46,7 +46,7 @@ from twinlift.layout import (
     ERROR_SIZE,
     STATE_SIZE,
 )
-from twinlift.verdict import judge, tilt_degrees
+from twinlift.verdict import FAILURE_CATEGORIES, judge, tilt_degrees
 
 if TYPE_CHECKING:
     from twinlift.batch.inputs import BatchProblem
@@ -150,8 +150,7 @@ def verdict_columns(problem: BatchProblem, metrics: np.ndarray, completed: np.nd
     # categorical, as status: the same dtype in memory and read back from sweep.h5
     import pandas as pd
 
-    failure = verdict["failure"]
-    data["failure"] = pd.Categorical(failure, categories=sorted(set(failure.tolist())))
+    data["failure"] = pd.Categorical(verdict["failure"], categories=list(FAILURE_CATEGORIES))
     data["failure_time"] = verdict["failure_time"]
     return data
 
