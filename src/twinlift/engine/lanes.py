@@ -21,7 +21,6 @@ from twinlift.engine.record import (
     running_error,
     running_extremes,
     running_verdict,
-    thrust_cosine,
     write_metrics,
     write_verdict_metrics,
 )
@@ -107,7 +106,6 @@ _accelerations_l = lane_version(_accelerations_s)
 _error_l = lane_version(running_error)
 _extremes_l = lane_version(running_extremes)
 _verdict_l = lane_version(running_verdict)
-_cosine_l = lane_version(thrust_cosine)
 _separation_l = lane_version(_quad_distance)
 _vec_l = lane_version(_vec_s)
 _cross_l = lane_version(_cross_s)
@@ -349,18 +347,19 @@ def _lanes_block(start, stop, x0, p_ctrl, p_plant, gains, n_steps, dt, xd, qd, s
             F[_F_FIN + 7, i], F[_F_EMAX + 7, i], F[_F_ESUM + 7, i] = _error_l(
                 rec, e[7], F[_F_FIN + 7, i], F[_F_EMAX + 7, i], F[_F_ESUM + 7, i])
             (F[_F_TMIN1, i], F[_F_TMIN2, i], F[_F_UPK1, i], F[_F_UPK2, i], F[_F_ZMAX, i],
-             I[_I_LAST, i], I[_I_LASTTOL, i], _, _) = _extremes_l(
+             I[_I_LAST, i], I[_I_LASTTOL, i], thrust_1, thrust_2) = _extremes_l(
                 rec, k, e, T_1, T_2, u_1, u_2, F[_F_TMIN1, i], F[_F_TMIN2, i], F[_F_UPK1, i],
                 F[_F_UPK2, i], F[_F_ZMAX, i], I[_I_LAST, i], I[_I_LASTTOL, i], settle_fraction,
                 tolerance)
             # the verdict (record.verdict_inputs on the reduced plant: the thrust is applied as
-            # commanded, no moments, no vehicle limits)
+            # commanded, no moments, no vehicle limits); |u_j| of running_extremes, the same
+            # operations as record.thrust_cosine and geometry.norm (the same bits)
             (F[_F_COS1, i], F[_F_COS2, i], I[_I_TILT, i], I[_I_SLACK, i], F[_F_APK1, i],
              F[_F_APK2, i], F[_F_MPK1, i], F[_F_MPK2, i], I[_I_LIMIT, i], I[_I_OVER, i],
              I[_I_TRACK, i]) = _verdict_l(
-                rec, k, criteria, tolerance, e, _cosine_l(u_1[0], u_1[1], u_1[2]),
-                _cosine_l(u_2[0], u_2[1], u_2[2]), T_1, T_2, _norm_l(u_1), _norm_l(u_2), 0.0,
-                0.0, False, F[_F_COS1, i], F[_F_COS2, i], I[_I_TILT, i], I[_I_SLACK, i],
+                rec, k, criteria, tolerance, e, u_1[2] / thrust_1 if thrust_1 > 0.0 else 1.0,
+                u_2[2] / thrust_2 if thrust_2 > 0.0 else 1.0, T_1, T_2, thrust_1, thrust_2,
+                0.0, 0.0, False, F[_F_COS1, i], F[_F_COS2, i], I[_I_TILT, i], I[_I_SLACK, i],
                 F[_F_APK1, i], F[_F_APK2, i], F[_F_MPK1, i], F[_F_MPK2, i], I[_I_LIMIT, i],
                 I[_I_OVER, i], I[_I_TRACK, i])
             old_nrec = I[_I_NREC, i]
