@@ -303,6 +303,9 @@ def _lanes_block(start, stop, x0, p_ctrl, p_plant, gains, n_steps, dt, xd, qd, s
         I[_I_LIMIT, i] = -1
         I[_I_OVER, i] = -1
         I[_I_TRACK, i] = -1
+    # the criteria (CRITERIA_SIZE = 11) as a tuple: registers in the lane loop, not array loads
+    crit = (criteria[0], criteria[1], criteria[2], criteria[3], criteria[4], criteria[5],
+            criteria[6], criteria[7], criteria[8], criteria[9], criteria[10])
     for k in range(n_steps + 1):
         xdk = _row5(xd, k)
         qdk = _row5(qd, k)
@@ -357,7 +360,7 @@ def _lanes_block(start, stop, x0, p_ctrl, p_plant, gains, n_steps, dt, xd, qd, s
             (F[_F_COS1, i], F[_F_COS2, i], I[_I_TILT, i], I[_I_SLACK, i], F[_F_APK1, i],
              F[_F_APK2, i], F[_F_MPK1, i], F[_F_MPK2, i], I[_I_LIMIT, i], I[_I_OVER, i],
              I[_I_TRACK, i]) = _verdict_l(
-                rec, k, criteria, tolerance, e, u_1[2] / thrust_1 if thrust_1 > 0.0 else 1.0,
+                rec, k, crit, tolerance, e, u_1[2] / thrust_1 if thrust_1 > 0.0 else 1.0,
                 u_2[2] / thrust_2 if thrust_2 > 0.0 else 1.0, T_1, T_2, thrust_1, thrust_2,
                 0.0, 0.0, False, F[_F_COS1, i], F[_F_COS2, i], I[_I_TILT, i], I[_I_SLACK, i],
                 F[_F_APK1, i], F[_F_APK2, i], F[_F_MPK1, i], F[_F_MPK2, i], I[_I_LIMIT, i],
