@@ -237,7 +237,8 @@ def test_cli_failed_simulation_exits_1(tmp_path, capsys):
 def test_cable_disturbance_ultimate_error_is_below_the_bound_and_linear():
     """Cable disturbances (random piecewise-constant, |Δq_j| ≤ δ) on the reduced plant are the
     §6 model exactly: the measured ultimate |z| is below the Theorem 6.1 bound and scales
-    linearly with δ (measured, docs/certificates.md: bound/measured 990–1290 on the cables, slope 1.001)."""
+    linearly with δ (measured, docs/certificates.md: bound/measured 990–1290 on the cables,
+    slope 1.001)."""
     sc = tl.Scenario.preset("paper").replace({"solver.duration": 10.0})
     study = disturbance_study(sc, [0.05, 0.2], "cables")
     a, b = study["levels"]

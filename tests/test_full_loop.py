@@ -458,7 +458,8 @@ def test_paper_full_tracks():
 
 
 def test_zero_desired_rates_are_much_worse():
-    """desired_rates = "zero" with eps_R = 0.5: measured final e_x = 30 m (docs/elastic.md asserts it; vs 1.05e-5 m)."""
+    """desired_rates = "zero" with eps_R = 0.5: measured final e_x = 30 m (docs/elastic.md
+    asserts it; vs 1.05e-5 m)."""
     good = _paper_full()
     bad = _paper_full("zero")
     worse = (not bad.ok) or bad.errors["e_x"][-1] > 1.0
