@@ -10,8 +10,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-if TYPE_CHECKING:  # the result types, for the annotations only (robustness imports this module)
-    from twinlift.analysis.robustness import KnobResult, MapResult
+if TYPE_CHECKING:  # the result types, for the annotations only
+    from twinlift.analysis.robustness_results import KnobResult, MapResult
 
 
 # ------------------------------------------------------------------------------------------
