@@ -17,7 +17,8 @@ class KnobResult:
     ``values`` (the knob's unit), ``mean_e_x``/``final_e_x``/``max_e_x`` (m), ``converged``
     (the study's success flag, ``twinlift.analysis.robustness._succeeded``: the verdict, or
     the old ``converged`` with ``criterion="converged"``), ``completed`` (no fatal event).
-    ``thresholds``/``brackets`` per seed: that seed's last success before its first failure and that failure (None: off the grid).
+    ``thresholds``/``brackets`` per seed: that seed's last success before its first failure
+    and that failure (None: off the grid).
 
     Per value (``value_run`` ascending in difficulty, the knob's unit): ``successes`` of
     ``trials`` seeds, ``probability``, ``ci_low``/``ci_high`` (the Wilson interval at
