@@ -172,7 +172,7 @@ class Result:
     def summary(self) -> dict:
         """Final and peak error norms, applied and commanded peak thrusts, peak applied moments,
         largest tilts, minimum tensions, settling time, events and the success verdict."""
-        from twinlift.verdict import series_quantities, tilt_degrees
+        from twinlift.verdict import result_verdict, series_quantities, tilt_degrees
 
         empty = self.t.size == 0
         q = series_quantities(self)
@@ -199,7 +199,7 @@ class Result:
             "events": [e.as_dict() for e in self.events],
             "events_dropped": self.events_dropped,
             **({} if self.limits is None else {"limited_fraction": self.limited_fraction()}),
-            "verdict": self.verdict().as_dict(),
+            "verdict": result_verdict(self, quantities=q).as_dict(),
         }
 
     def limited_fraction(self) -> dict[str, list[float]]:

@@ -305,11 +305,13 @@ def series_quantities(result, criteria: SuccessCriteria | None = None) -> dict:
     }
 
 
-def result_verdict(result, criteria: SuccessCriteria | None = None) -> Verdict:
-    """The :class:`Verdict` of a recorded run (``Result.verdict``)."""
+def result_verdict(result, criteria: SuccessCriteria | None = None,
+                   quantities: dict | None = None) -> Verdict:
+    """The :class:`Verdict` of a recorded run (``Result.verdict``); ``quantities``: its
+    :func:`series_quantities` for these criteria, when the caller has them already."""
     sc = result.scenario
     criteria = sc.success if criteria is None else criteria
-    q = series_quantities(result, criteria)
+    q = series_quantities(result, criteria) if quantities is None else quantities
     columns = judge(q, criteria, completed=result.status == "completed",
                     duration=sc.solver.n_steps * sc.solver.dt)
     return verdict_of(columns)
