@@ -71,3 +71,37 @@ def test_scenario_check_reports_the_hover_margin(tmp_path, capsys):
     assert main(["scenario", "check", str(path)]) == 0
     out = capsys.readouterr().out
     assert "vehicle.thrust_max: 18.5 N = 1.88 x the hover thrust 9.859 N" in out
+
+
+def test_the_papers_inertia_is_not_a_0755_kg_frames():
+    """E32: the paper's J_Q with m_Q = 0.755 kg puts the mass 0.33-0.43 m from the axes (radii
+    of gyration); the same J_Q with the 4.34 kg of Lee, Leok & McClamroch (2010) has its yaw
+    radius 0.178 m, inside their 0.315-m arms."""
+    from twinlift.feasibility import radii_of_gyration
+
+    paper = tl.Scenario.preset("paper").params
+    radii = radii_of_gyration(paper)
+    assert [round(r, 3) for r in radii] == [0.33, 0.335, 0.427]
+    assert radii[-1] == pytest.approx((0.1377 / 0.755) ** 0.5, rel=1e-12)
+    heavy = paper.model_copy(update={"m_Q": 4.34})
+    yaw = radii_of_gyration(heavy)[-1]
+    assert yaw == pytest.approx(0.178, abs=5e-4) and yaw < 0.315
+
+
+def test_an_inertia_beyond_the_rotor_arms_is_reported(tmp_path, capsys):
+    from twinlift.feasibility import inertia_problems
+
+    rotors = {"arm_length": 0.17, "thrust_coefficient": 3e-6, "drag_coefficient": 5e-8,
+              "speed_max": 2500.0}
+    sc = tl.Scenario.preset("paper-full").replace({"solver.integrator": "rk4-zoh",
+                                                    "vehicle.rotors": rotors})
+    (problem,) = inertia_problems(sc)
+    assert "params.J_Q" in problem and "vehicle.rotors.arm_length = 0.17 m" in problem
+    small = sc.replace({"params.J_Q": [[0.004, 0, 0], [0, 0.004, 0], [0, 0, 0.007]]})
+    assert inertia_problems(small) == []  # sqrt(0.007/0.755) = 0.096 m < 0.17 m
+    path = tmp_path / "s.toml"
+    path.write_text(sc.to_toml())
+    assert main(["scenario", "check", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "radii of gyration sqrt(J/m_Q) = 0.33, 0.335, 0.427 m" in out
+    assert "exceeds vehicle.rotors.arm_length" in out

@@ -35,6 +35,36 @@ def thrust_limits(scenario) -> dict[str, float]:
     return limits
 
 
+def radii_of_gyration(params) -> tuple[float, float, float]:
+    """``sqrt(J_i / m_Q)`` (m) of the quadrotor's principal moments ``J_i`` (ascending): the
+    distance from each principal axis at which all of ``m_Q`` would give ``J_Q``.
+
+    A body has no mass farther from an axis than its farthest point, so a frame whose mass lies
+    within radius ``r`` of its yaw axis has ``sqrt(J_zz/m_Q) <= r``. The paper's ``J_Q`` with
+    ``m_Q = 0.755`` kg gives 0.33, 0.33 and 0.43 m: the inertia of a 4.34-kg vehicle with arms of
+    0.315 m (erratum E32, ``docs/errata.md``).
+    """
+    import numpy as np
+
+    moments = np.linalg.eigvalsh(np.asarray(params.J_Q, dtype=float))
+    return tuple(float(np.sqrt(j / params.m_Q)) for j in moments)
+
+
+def inertia_problems(scenario) -> list[str]:
+    """With ``[vehicle.rotors]``: a yaw radius of gyration beyond the rotors' arm, which no rigid
+    frame of mass ``m_Q`` and that size has (rotors and motors sit at the arm's end; the
+    propellers add little mass beyond it); empty otherwise."""
+    rotors = scenario.vehicle.rotors
+    if rotors is None:
+        return []
+    radius = radii_of_gyration(scenario.params)[-1]
+    if radius <= rotors.arm_length:
+        return []
+    return [f"params.J_Q: sqrt(J_zz / m_Q) = {radius:.3g} m exceeds vehicle.rotors.arm_length = "
+            f"{rotors.arm_length:.3g} m: no frame of m_Q = {scenario.params.m_Q:.4g} kg that "
+            "size has this inertia (docs/errata.md, E32)"]
+
+
 def hover_margins(scenario) -> dict[str, float]:
     """Each thrust limit over the hover thrust (1 = exactly enough; below 1: cannot hover)."""
     need = hover_thrust(scenario)

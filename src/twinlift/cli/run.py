@@ -274,7 +274,12 @@ def cmd_scenario(args) -> int:
         for name in sorted(PRESETS):
             print(f"{name:16s} {Scenario.preset(name).description}")
     else:
-        from twinlift.feasibility import hover_margins, hover_thrust
+        from twinlift.feasibility import (
+            hover_margins,
+            hover_thrust,
+            inertia_problems,
+            radii_of_gyration,
+        )
 
         sc = load_scenario(args.file)
         print(f"{args.file}: valid scenario {sc.name!r} ({sc.model} model, "
@@ -283,4 +288,9 @@ def cmd_scenario(args) -> int:
             verdict = "cannot hover" if margin < 1.0 else "thrust-to-hover ratio"
             print(f"  {field}: {margin * hover_thrust(sc):.4g} N = {margin:.2f} x the hover "
                   f"thrust {hover_thrust(sc):.4g} N ({verdict})")
+        radii = ", ".join(f"{r:.3g}" for r in radii_of_gyration(sc.params))
+        print(f"  params.J_Q: radii of gyration sqrt(J/m_Q) = {radii} m (the root-mean-square "
+              "distance of the frame's mass from each principal axis; errata E32)")
+        for problem in inertia_problems(sc):
+            print(f"  {problem}")
     return EXIT_OK
