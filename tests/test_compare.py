@@ -27,6 +27,10 @@ def test_compare_is_reproducible_and_complete(small):
     assert list(zip(first["scenario"], first["controller"], strict=True)) == [
         ("paper", "geometric"), ("paper", "lqr"), ("gusts", "geometric"), ("gusts", "lqr")]
     assert (first["robust.samples"] == 4).all()
+    # every estimate from the batch carries its interval
+    for name in ("robust.success", "robust.completed", "robust.final_e_x_p90"):
+        assert (first[f"{name}_lo"] <= first[name]).all() and \
+            (first[name] <= first[f"{name}_hi"]).all(), name
     assert first["robust.completed"].between(0, 1).all()
     other = compare(small, ["geometric"], samples=4, seed=6)
     assert not np.array_equal(other["robust.final_e_x_p90"], first["robust.final_e_x_p90"][::2])
@@ -63,16 +67,6 @@ def test_every_column_is_design_independent():
     for column in METRICS:
         assert not any(key in column for key in ("e_q1", "e_q2", "e_w1", "e_w2", "final.max",
                                                  "settling_time")), column
-
-
-def test_the_wilson_interval_is_scipys():
-    from scipy.stats import binomtest
-
-    from twinlift.verdict import wilson_interval
-
-    for k, n in ((0, 32), (22, 32), (32, 32), (1, 3), (7, 256)):
-        ci = binomtest(k, n).proportion_ci(confidence_level=0.95, method="wilson")
-        assert wilson_interval(k, n) == pytest.approx((ci.low, ci.high), abs=1e-12)
 
 
 def test_paired_differences_pair_the_same_samples():

@@ -73,6 +73,11 @@ def test_in_process_sweep_writes_everything(in_process):
     lo, hi = summary["success_interval"]
     assert lo <= summary["fraction_success"] <= hi
     assert sum(summary["failures"].values()) >= int((~success).sum())
+    lo, hi = summary["converged_interval"]
+    assert lo <= summary["fraction_converged"] <= hi
+    q = summary["final_error_quantiles"]["e_x"]
+    low, high = q["q50_interval"]
+    assert low <= q["q50"] <= high
     assert set(summary["final_error_quantiles"]) == set(ERROR_NAMES)
     assert len(summary["worst"]) == 5
     for name in ("convergence_vs_cable_angle.png", "convergence_vs_parameter.png",

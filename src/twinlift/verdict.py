@@ -38,6 +38,7 @@ from dataclasses import dataclass
 import numpy as np
 from pydantic import Field, StrictBool, field_validator
 
+from twinlift.intervals import wilson_interval  # noqa: F401  (re-exported)
 from twinlift.layout import ERROR_NAMES
 from twinlift.params import Frozen, NonNegativeReal, PositiveReal
 
@@ -188,40 +189,6 @@ def verdict_of(columns: dict, i: int = 0) -> Verdict:
     fails = tuple((r, float(columns[f"fail.{r}"][i])) for r in REASONS
                   if np.isfinite(columns[f"fail.{r}"][i]))
     return Verdict(bool(columns["success"][i]), fails)
-
-
-def wilson_interval(successes: int, n: int, confidence: float = 0.95) -> tuple[float, float]:
-    """The Wilson score interval ``(low, high)`` of a success probability from ``successes``
-    of ``n`` independent trials, at two-sided ``confidence`` (0 < confidence < 1); ``(nan, nan)``
-    for no trials.
-
-    ``(c ∓ h)`` with ``c = (k + z²/2)/(n + z²)``, ``h = z/(n + z²) · sqrt(k(n−k)/n + z²/4)``,
-    ``z`` the standard normal quantile at ``1 − (1 − confidence)/2``; with every trial a success
-    the low end is ``n/(n + z²)``. The same as
-    ``scipy.stats.binomtest(k, n).proportion_ci(confidence, method="wilson")`` (tested)."""
-    from statistics import NormalDist
-
-    from twinlift.errors import ScenarioError
-
-    if isinstance(n, bool) or int(n) != n or n < 0:
-        raise ScenarioError(f"n = {n!r}: need a whole number of trials >= 0", field="n")
-    if isinstance(successes, bool) or int(successes) != successes or not 0 <= successes <= n:
-        raise ScenarioError(f"successes = {successes!r}: need a whole number in 0 .. n = {n}",
-                            field="successes")
-    if not 0.0 < confidence < 1.0:
-        raise ScenarioError(f"confidence = {confidence!r}: must lie in (0, 1)",
-                            field="confidence")
-    if n == 0:
-        return math.nan, math.nan
-    k, n = int(successes), int(n)
-    z = NormalDist().inv_cdf(0.5 + 0.5 * confidence)
-    z2 = z * z
-    centre = (k + 0.5 * z2) / (n + z2)
-    half = z / (n + z2) * math.sqrt(k * (n - k) / n + 0.25 * z2)
-    # the exact ends at k = 0 and k = n (round-off would leave them a few ulps inside)
-    low = 0.0 if k == 0 else max(0.0, centre - half)
-    high = 1.0 if k == n else min(1.0, centre + half)
-    return low, high
 
 
 def failure_counts(failure) -> dict[str, int]:

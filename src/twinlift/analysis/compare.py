@@ -29,8 +29,10 @@ so they are not compared).
     hangs still).
 ``robust.success``, ``robust.success_lo``, ``robust.success_hi``
     the fraction of the robustness batch that succeeded, with its 95 % Wilson interval;
-    ``robust.completed`` the fraction that completed; ``robust.final_e_x_p90`` the 90th
-    percentile of final ``|e_x|`` (m). ``robust.converged`` (every error norm within the
+    ``robust.completed`` the fraction that completed (``_lo``, ``_hi``: its Wilson interval);
+    ``robust.final_e_x_p90`` the 90th percentile of final ``|e_x|`` (m) over the runs that
+    completed, with its 95 % distribution-free interval (``_lo``, ``_hi``;
+    :func:`twinlift.intervals.quantile_interval`). ``robust.converged`` (every error norm within the
     tolerance, the old criterion) is kept for continuity.
 
 Every controller of a scenario runs on the **same** robustness samples (same spec, same seed:
@@ -56,8 +58,8 @@ from pathlib import Path
 import numpy as np
 
 from twinlift.errors import ScenarioError
+from twinlift.intervals import quantile_interval, wilson_interval
 from twinlift.layout import CONTROLLER_KINDS
-from twinlift.verdict import wilson_interval
 
 #: the study's default controllers, in table order
 DEFAULT_CONTROLLERS: tuple[str, ...] = CONTROLLER_KINDS
@@ -66,7 +68,8 @@ METRICS: tuple[str, ...] = (
     "status", "success", "failure", "settle_after", "rms.e_x", "rms.e_qr", "rms.e_x.run",
     "final.e_x", "final.e_qr", "u_peak", "M_peak", "tilt_max", "tension_min", "slack_fraction",
     "effort", "robust.samples", "robust.success", "robust.success_lo", "robust.success_hi",
-    "robust.completed", "robust.final_e_x_p90", "robust.converged")
+    "robust.completed", "robust.completed_lo", "robust.completed_hi", "robust.final_e_x_p90",
+    "robust.final_e_x_p90_lo", "robust.final_e_x_p90_hi", "robust.converged")
 
 #: the default settling time after which the windowed metrics are measured (s; at most half
 #: the run)
@@ -205,16 +208,20 @@ def _robust_batch(scenario, spec, samples: int, seed: int):
 def _robust_metrics(table) -> dict:
     nan = float("nan")
     if table is None:
-        return {"robust.samples": 0, "robust.success": nan, "robust.success_lo": nan,
-                "robust.success_hi": nan, "robust.completed": nan,
-                "robust.final_e_x_p90": nan, "robust.converged": nan}
+        return dict.fromkeys(METRICS[METRICS.index("robust.samples"):], nan) | {
+            "robust.samples": 0}
     n = len(table)
     k = int(table["success"].sum())
     lo, hi = wilson_interval(k, n)
+    done = int((table["status"] == "completed").sum())
+    done_lo, done_hi = wilson_interval(done, n)
+    final = table["final.e_x"].to_numpy(float)
+    p90_lo, p90_hi = quantile_interval(final, 0.9)
     return {"robust.samples": n, "robust.success": k / n, "robust.success_lo": lo,
-            "robust.success_hi": hi,
-            "robust.completed": float((table["status"] == "completed").mean()),
-            "robust.final_e_x_p90": float(np.nanpercentile(table["final.e_x"], 90)),
+            "robust.success_hi": hi, "robust.completed": done / n,
+            "robust.completed_lo": done_lo, "robust.completed_hi": done_hi,
+            "robust.final_e_x_p90": float(np.nanpercentile(final, 90)),
+            "robust.final_e_x_p90_lo": p90_lo, "robust.final_e_x_p90_hi": p90_hi,
             "robust.converged": float(table["converged"].mean())}
 
 

@@ -15,8 +15,9 @@ from pathlib import Path
 import numpy as np
 
 from twinlift.batch import sample_scenario
+from twinlift.intervals import quantile_interval, wilson_interval
 from twinlift.layout import ERROR_NAMES
-from twinlift.verdict import failure_counts, wilson_interval
+from twinlift.verdict import failure_counts
 
 QUANTILES = (0.05, 0.25, 0.5, 0.75, 0.95, 0.99)
 
@@ -51,6 +52,7 @@ def summarize(table, problem, scenario) -> dict:
     converged = table["converged"].to_numpy(bool)
     out["fraction_converged"] = float(converged.mean())
     out["n_converged"] = int(converged.sum())
+    out["converged_interval"] = list(wilson_interval(int(converged.sum()), n))
     if "success" in table:  # the verdict (docs/verdict.md), with its 95 % Wilson interval
         success = table["success"].to_numpy(bool)
         out["fraction_success"] = float(success.mean())
@@ -70,6 +72,11 @@ def summarize(table, problem, scenario) -> dict:
         q = {f"q{int(round(100 * p)):02d}": float(np.quantile(values, p)) for p in QUANTILES}
         q["max"] = float(values.max())
         q["n"] = int(values.size)
+        # 95 % distribution-free intervals of the median and the 95th percentile (an end that
+        # the samples cannot bound is null)
+        for p in (0.5, 0.95):
+            q[f"q{int(round(100 * p)):02d}_interval"] = [
+                v if math.isfinite(v) else None for v in quantile_interval(values, p)]
         return q
 
     out["final_error_quantiles"] = {e: quantiles(table[f"final.{e}"]) for e in ERROR_NAMES}
