@@ -164,24 +164,13 @@ def judge(q: dict, criteria: SuccessCriteria, *, completed,
     failure = np.array(["+".join(r for r, f in zip(REASONS, row, strict=True) if f)
                         for row in failed], dtype=object)
     stacked = np.stack([times[r] for r in REASONS], axis=1)
-    with np.errstate(invalid="ignore"), _quiet_all_nan():
-        first = np.where(success, np.nan, np.nanmin(np.where(failed, stacked, np.inf), axis=1))
+    # a failed criterion's time is finite: the earliest of them, NaN on success
+    first = np.where(success, np.nan, np.min(np.where(failed, stacked, np.inf), axis=1,
+                                             initial=np.inf))
     out = {"success": success, "failure": failure, "failure_time": first}
     for r in REASONS:
         out[f"fail.{r}"] = times[r]
     return out
-
-
-class _quiet_all_nan:
-    def __enter__(self):
-        import warnings
-
-        self._w = warnings.catch_warnings()
-        self._w.__enter__()
-        warnings.simplefilter("ignore", RuntimeWarning)
-
-    def __exit__(self, *exc):
-        return self._w.__exit__(*exc)
 
 
 def verdict_of(columns: dict, i: int = 0) -> Verdict:

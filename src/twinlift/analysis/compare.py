@@ -154,15 +154,16 @@ class Comparison:
 
 
 def _nominal_metrics(result, settle_after: float) -> dict:
-    from twinlift.verdict import series_quantities, tilt_degrees
+    from twinlift.verdict import result_verdict, series_quantities, tilt_degrees
 
     err = result.error_array
-    verdict = result.verdict()
+    q = series_quantities(result)
+    verdict = result_verdict(result, quantities=q)
     head = {"status": result.status, "success": verdict.success, "failure": verdict.failure,
             "settle_after": float(settle_after)}
     if err.shape[0] == 0:
-        return dict.fromkeys(METRICS[4:15], float("nan")) | head
-    q = series_quantities(result)
+        return dict.fromkeys(METRICS[len(head):METRICS.index("robust.samples")],
+                             float("nan")) | head
     late = result.t >= settle_after - 1e-12
     slack = (result.tensions <= 0.0).any(axis=1)
     p = result.scenario.params

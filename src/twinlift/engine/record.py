@@ -273,26 +273,20 @@ def running_verdict(rec, k, criteria, tolerance, err, cos_1, cos_2, T_1, T_2, f_
 
 
 @njit(cache=True, nogil=True, inline="always")
-def sample_tilt_cosines(model, X):
-    """cos of each quadrotor's tilt at the sample: ``(R_j)_{33}`` with the attitude layer,
-    else the applied thrust's direction (``ws.forces``, filled by the plant) — see
-    :func:`verdict_inputs`."""
-    base = F_R_1 + 8
-    return X[base], X[base + 12]
-
-
-@njit(cache=True, nogil=True, inline="always")
 def verdict_inputs(model, X, ws):
     """``(cos_1, cos_2, f_1, f_2, m_1, m_2, limited)`` of the sample for :func:`running_verdict`:
-    tilt cosines, applied thrusts (N), applied moments (N m), any vehicle limit active."""
+    tilt cosines (of ``R_j e3`` with the attitude layer, else of the applied thrust
+    ``ws.forces`` the plant filled), applied thrusts (N), applied moments (N m), any vehicle
+    limit active."""
     f1 = ws.forces[0]
     f2 = ws.forces[1]
     cos_1 = thrust_cosine(f1[0], f1[1], f1[2])
     cos_2 = thrust_cosine(f2[0], f2[1], f2[2])
     m_1 = 0.0
     m_2 = 0.0
-    if model.attitude_on:
-        cos_1, cos_2 = sample_tilt_cosines(model, X)
+    if model.attitude_on:  # the body axis R_j e3: (R_j)_33 of the state
+        cos_1 = X[F_R_1 + 8]
+        cos_2 = X[F_R_1 + 20]
         m_1 = norm(vec(ws.moments[0], 0))
         m_2 = norm(vec(ws.moments[1], 0))
     limited = False
